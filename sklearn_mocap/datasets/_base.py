@@ -1,0 +1,47 @@
+"""Where the real gait captures live on this machine."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+#: Environment variable that points at a copy of the gait-mcgill captures.
+GAIT_MCGILL_ENV = "SKLEARN_MOCAP_GAIT_MCGILL"
+
+
+def gait_mcgill_path(required: bool = False) -> Path | None:
+    """Locate the gait-mcgill captures (12 people, labeled Vicon C3D).
+
+    Looks at ``$SKLEARN_MOCAP_GAIT_MCGILL`` first, then at
+    ``../shared/data/gait-mcgill`` beside the current directory and beside the
+    source checkout. The data is never shipped with the package.
+
+    Parameters
+    ----------
+    required : bool, default=False
+        Raise ``FileNotFoundError`` instead of returning ``None`` when the data
+        is not found.
+
+    Returns
+    -------
+    path : Path or None
+    """
+    candidates = []
+    env = os.environ.get(GAIT_MCGILL_ENV)
+    if env:
+        candidates.append(Path(env))
+    here = Path(__file__).resolve()
+    candidates.append(Path.cwd() / ".." / "shared" / "data" / "gait-mcgill")
+    # sklearn_mocap/datasets/_base.py -> checkout root is three levels up.
+    candidates.append(here.parents[2] / ".." / "shared" / "data" / "gait-mcgill")
+    for path in candidates:
+        if path.is_dir() and any(path.iterdir()):
+            return path.resolve()
+    if required:
+        raise FileNotFoundError(
+            "The gait-mcgill captures were not found; set "
+            f"{GAIT_MCGILL_ENV} to their folder (looked in: "
+            + ", ".join(str(c) for c in candidates)
+            + ")."
+        )
+    return None
