@@ -157,7 +157,7 @@ def _label_array(labels_i, index: int, marker_names) -> np.ndarray:
                 out[k] = position[value]
             else:
                 raise ValueError(
-                    f"Unknown marker name {value!r} in labels of frame {index}; known "
+                    f"Unknown marker name {str(value)!r} in labels of frame {index}; known "
                     f"names: {', '.join(marker_names)}."
                 )
         return out

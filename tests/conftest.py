@@ -15,6 +15,8 @@ def gait_mcgill():
     """Path of the real gait captures; skips the test where they are absent."""
     path = gait_mcgill_path()
     if path is None:
+        if os.environ.get("SKLEARN_MOCAP_REQUIRE_DATA"):
+            pytest.fail(f"SKLEARN_MOCAP_REQUIRE_DATA is set but the captures are missing ({GAIT_MCGILL_ENV})")
         pytest.skip(
             "gait-mcgill captures not found: set "
             f"{GAIT_MCGILL_ENV} or place them at ../shared/data/gait-mcgill"

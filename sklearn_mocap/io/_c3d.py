@@ -1,0 +1,662 @@
+"""Read and write C3D files (with ezc3d), telling physical points from model outputs.
+
+A C3D file from a gait lab stores, as "points", both what the cameras saw and
+what the biomechanical model computed from it. A labeler must see only the
+first kind. :func:`read_c3d` sorts every trajectory into one of three kinds:
+
+model markers
+    The trajectories whose name (subject prefix such as ``Subject:`` removed)
+    is a marker of the requested model. They fill ``marker_arrays`` and get
+    their model index as label. A requested name is never treated as a model
+    output, whatever rule below it matches.
+other physical points
+    Markers of the lab's larger set (upper body, foot model, calibration
+    markers of a static trial) and unlabeled trajectories (``*12``: points
+    nobody labeled, ghosts or fragments). They stay in the raw clouds with
+    label ``-1``.
+model outputs
+    Left out of the clouds. A trajectory is a model output when (rules checked
+    in this order; the first match is recorded in ``Capture.model_outputs``):
+
+    1. ``parameter POINT:<GROUP>``: its name is listed in one of the POINT
+       parameters ``ANGLES``, ``FORCES``, ``MOMENTS``, ``POWERS``, ``SCALARS``,
+       ``REACTIONS``, ``MODELED_MARKERS`` or any other group named in
+       ``POINT:TYPE_GROUPS`` (Vicon lists its outputs there);
+    2. ``segment axes (O/A/L/P)``: a 4-character name ending in ``O``, ``A``,
+       ``L`` or ``P`` (or ``0``, written for ``O`` in some static trials, e.g.
+       ``PEL0``) whose 3-character stem occurs with at least three of the
+       endings ``O A L P`` in the file: Plug-in Gait "bones" ``LFEO LFEA LFEL
+       LFEP``, ``PELO``…;
+    3. ``joint centre``: name ending in ``JC``, optionally followed by the
+       method (``LHJC``, ``RAJC``, ``LHJCHarrington``);
+    4. ``centre of mass``: name starting with ``CentreOfMass``/``CenterOfMass``;
+    5. ``segment axes (1/2/3)``: a name made of a stem of three or more
+       characters plus one digit, when the stem occurs with all three digits
+       1, 2 and 3 (Oxford Foot Model segments ``LHDF0``–``LHDF3``, ``LTIB1``
+       –``LTIB3``). Marker pairs such as ``LMT1``/``LMT5`` do not match;
+    6. ``projection``: name starting with ``proj`` (``projLKAX``);
+    7. ``scalar stored as a point``: two of its three coordinates are exactly 0
+       in every present sample (``LArchHeight``, ``LViconLegLength``);
+    8. ``known model output``: one of a short list of Oxford Foot Model outputs
+       that no rule above catches (``LHE1``, ``LPROXFF``, ``LD1M0``,
+       ``LHFplantar``, ``LHFAnterior`` and their right twins), or a name the
+       caller passes in ``model_outputs``;
+    9. ``copy of <name>``: exactly the same samples as a trajectory kept as
+       physical (``JUG`` = ``CLAV``, ``LHLX0`` = ``LHLX``): one marker gives one
+       point, so the copy is dropped (a model marker is always the one kept).
+
+    Names that match no rule are kept as physical points: losing a ghost costs
+    less than hiding a real point from the labeler.
+
+Missing samples are NaN (ezc3d turns a negative residual into NaN) or exact
+``(0, 0, 0)`` (some writers' convention); both become NaN / no cloud point.
+Coordinates are converted to millimetres from ``POINT:UNITS``; ezc3d already
+applies ``POINT:SCALE`` to integer-stored files, so it is not applied again.
+
+The file is never rotated: the lab's frame is kept and the model records which
+axis is up (z for Vicon gait labs).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import struct
+from pathlib import Path
+
+import ezc3d
+import numpy as np
+
+from ..frames import check_frames, check_labels, check_marker_arrays
+from ..markers import get_marker_model
+from ._capture import Capture, _atomic_target, _check_on_missing, _units_scale
+
+__all__ = ["C3DReadError", "read_c3d", "write_c3d"]
+
+_OUTPUT_GROUPS = (
+    "ANGLES",
+    "FORCES",
+    "MOMENTS",
+    "POWERS",
+    "SCALARS",
+    "REACTIONS",
+    "MODELED_MARKERS",
+)
+
+#: Oxford Foot Model outputs that no naming rule catches. Found in the
+#: gait-mcgill files (listed in POINT:MODELED_MARKERS of some of their trials,
+#: or documented as OFM outputs).
+_KNOWN_OUTPUTS = frozenset(
+    side + name
+    for side in "LR"
+    for name in ("HE1", "PROXFF", "D1M0", "HFplantar", "HFPlantar", "HFAnterior")
+)
+
+_UNLABELED = re.compile(r"^\*\d+$")
+_JOINT_CENTRE = re.compile(r"JC(?:[A-Z][A-Za-z]*)?$")
+_STEM_DIGIT = re.compile(r"^(.{3,})(\d)$")
+_C3D_KEY = 0x50
+_PROCESSORS = {84: "<", 85: "<", 86: ">"}  # Intel, DEC (little-endian words), MIPS
+
+
+class C3DReadError(ValueError):
+    """A file that cannot be read as a C3D file (not C3D, truncated or corrupt)."""
+
+
+# ---------------------------------------------------------------------------
+# reading
+
+
+def _check_structure(path: Path, size: int) -> dict:
+    """Check the header and the section sizes before ezc3d reads the file.
+
+    ezc3d crashes the interpreter on a file cut inside its parameter section
+    and silently reads fewer frames from one cut inside its data, so the sizes
+    are checked here first, in Python.
+    """
+    with open(path, "rb") as fh:
+        head = fh.read(512)
+        if len(head) < 512:
+            raise C3DReadError(
+                f"{path}: not a C3D file or truncated: {size} bytes, shorter than the "
+                "512-byte C3D header."
+            )
+        if head[1] != _C3D_KEY:
+            raise C3DReadError(
+                f"{path}: not a C3D file: header byte 2 is {head[1]}, a C3D file has "
+                f"{_C3D_KEY} there."
+            )
+        param_block = head[0]
+        if param_block < 2:
+            raise C3DReadError(f"{path}: corrupt C3D header: parameter block number {param_block}.")
+        fh.seek((param_block - 1) * 512)
+        param_head = fh.read(4)
+    if len(param_head) < 4:
+        raise C3DReadError(
+            f"{path}: truncated C3D file: it ends ({size} bytes) before its parameter section."
+        )
+    if param_head[3] not in _PROCESSORS:
+        raise C3DReadError(
+            f"{path}: corrupt C3D file: processor type {param_head[3]} (expected 84, 85 or 86)."
+        )
+    endian = _PROCESSORS[param_head[3]]
+    n_points, analog_per_frame, first, last = struct.unpack(endian + "4H", head[2:10])
+    (data_start,) = struct.unpack(endian + "H", head[16:18])
+    param_end = (param_block - 1 + param_head[2]) * 512
+    data_offset = (data_start - 1) * 512
+    if size < max(param_end, data_offset):
+        raise C3DReadError(
+            f"{path}: truncated C3D file: {size} bytes, but its parameter section runs to "
+            f"byte {max(param_end, data_offset)}."
+        )
+    # Sign of the header's POINT scale (float data when negative). The sign bit
+    # is the top bit of the high byte: byte 15 for Intel, 12 for MIPS, and 13
+    # for DEC, whose floats keep their sign in the first 16-bit word.
+    sign_byte = {84: 15, 85: 13, 86: 12}[param_head[3]]
+    raw = {
+        "n_points": n_points,
+        "analog_per_frame": analog_per_frame,
+        "first": first,
+        "last": last,
+        "data_offset": data_offset,
+        "float": bool(head[sign_byte] & 0x80),
+    }
+    # Check the data size now too when the header can tell: ezc3d is not to be
+    # trusted with a file cut short.
+    if last >= first and last < 0xFFFF:
+        _check_data_size(path, size, raw, last - first + 1, raw["float"])
+    return raw
+
+
+def _check_data_size(path, size, raw, expected, is_float):
+    value_bytes = 4 if is_float else 2
+    frame_bytes = (4 * raw["n_points"] + raw["analog_per_frame"]) * value_bytes
+    needed = raw["data_offset"] + expected * frame_bytes
+    if size < needed:
+        whole = max(0, (size - raw["data_offset"]) // frame_bytes) if frame_bytes else 0
+        raise C3DReadError(
+            f"{path}: truncated C3D file: {size} bytes hold {min(whole, expected)} of the "
+            f"{expected} frames its header announces ({needed} bytes needed)."
+        )
+
+
+def _param(params, group, name, default=None):
+    try:
+        return params[group][name]["value"]
+    except KeyError:
+        return default
+
+
+def _expected_frames(params, raw) -> int | None:
+    """Frame count the file announces (TRIAL fields hold it past 65535 frames)."""
+    start = _param(params, "TRIAL", "ACTUAL_START_FIELD")
+    end = _param(params, "TRIAL", "ACTUAL_END_FIELD")
+    if start is not None and end is not None and len(start) == 2 and len(end) == 2:
+        # Two 16-bit words each, low word first; ezc3d may hand them back signed.
+        s = (int(start[0]) & 0xFFFF) + ((int(start[1]) & 0xFFFF) << 16)
+        e = (int(end[0]) & 0xFFFF) + ((int(end[1]) & 0xFFFF) << 16)
+        if e >= s > 0:
+            return e - s + 1
+    if raw["last"] >= raw["first"] and raw["last"] < 0xFFFF:
+        return raw["last"] - raw["first"] + 1
+    return None
+
+
+def _point_labels(params) -> list:
+    """``POINT:LABELS`` followed by ``LABELS2``, ``LABELS3``… (255 names each at most)."""
+    point = params["POINT"]
+    labels = list(point["LABELS"]["value"]) if "LABELS" in point else []
+    k = 2
+    while f"LABELS{k}" in point:
+        labels += list(point[f"LABELS{k}"]["value"])
+        k += 1
+    return [str(s).strip() for s in labels]
+
+
+def _split_prefix(label: str) -> tuple[str, str]:
+    """``'Subject:LASI'`` -> ``('Subject', 'LASI')``."""
+    if ":" in label:
+        prefix, name = label.rsplit(":", 1)
+        return prefix.strip(), name.strip()
+    return "", label
+
+
+def _output_groups(params) -> dict:
+    """Stripped names listed in the POINT output parameters -> the parameter name."""
+    point = params["POINT"]
+    groups = list(_OUTPUT_GROUPS)
+    type_groups = _param(params, "POINT", "TYPE_GROUPS", [])
+    # TYPE_GROUPS alternates parameter name and type name: ANGLES ANGLE FORCES FORCE...
+    for g in list(type_groups)[::2]:
+        g = str(g).strip()
+        if g and g not in groups:
+            groups.append(g)
+    listed = {}
+    for g in groups:
+        if g in point and point[g].get("type") == -1:
+            for s in point[g]["value"]:
+                listed.setdefault(_split_prefix(str(s).strip())[1], f"parameter POINT:{g}")
+    return listed
+
+
+def _classify(names, coords, present, protected, extra_outputs) -> dict:
+    """Index of every model-output trajectory -> the rule that recognised it.
+
+    ``names`` are the stripped names, ``coords`` ``(n_frames, n_traj, 3)`` in
+    file units with NaN for missing, ``present`` ``(n_frames, n_traj)``.
+    ``protected`` holds indices (requested model markers) never classified.
+    """
+    out = {}
+    name_set = set(names)
+    digits_of = {}
+    for n in names:
+        m = _STEM_DIGIT.match(n)
+        if m:
+            digits_of.setdefault(m.group(1), set()).add(m.group(2))
+    for i, n in enumerate(names):
+        if i in protected or _UNLABELED.match(n):
+            continue
+        reason = None
+        if len(n) == 4 and n[3] in "OALP0":
+            endings = sum(n[:3] + e in name_set for e in "OALP")
+            if endings >= 3:
+                reason = "segment axes (O/A/L/P)"
+        if reason is None and _JOINT_CENTRE.search(n):
+            reason = "joint centre"
+        if reason is None and n.lower().startswith(("centreofmass", "centerofmass")):
+            reason = "centre of mass"
+        if reason is None:
+            m = _STEM_DIGIT.match(n)
+            if m and {"1", "2", "3"} <= digits_of.get(m.group(1), set()):
+                reason = "segment axes (1/2/3)"
+        if reason is None and n.startswith("proj") and len(n) > 4 and n[4].isupper():
+            reason = "projection"
+        if reason is None and present[:, i].any():
+            zero = coords[present[:, i], i] == 0
+            if zero.all(axis=0).sum() >= 2:
+                reason = "scalar stored as a point"
+        if reason is None and (n in _KNOWN_OUTPUTS or n in extra_outputs):
+            reason = "known model output"
+        if reason is not None:
+            out[i] = reason
+    return out
+
+
+def _drop_copies(names, coords, present, candidates, protected) -> dict:
+    """Trajectories that repeat another one exactly: index -> ``'copy of <name>'``."""
+    keep_by_key = {}
+    out = {}
+    # Requested markers first, so that a model marker is the copy that stays.
+    order = sorted(candidates, key=lambda i: (i not in protected, i))
+    for i in order:
+        mask = present[:, i]
+        if not mask.any():
+            continue
+        key = mask.tobytes() + np.where(mask[:, None], coords[:, i], 0.0).tobytes()
+        if key in keep_by_key:
+            if i not in protected:
+                out[i] = f"copy of {names[keep_by_key[key]]}"
+        else:
+            keep_by_key[key] = i
+    return out
+
+
+def read_c3d(
+    path,
+    markers="helen-hayes",
+    vertical_axis=None,
+    *,
+    on_missing="raise",
+    subject=None,
+    model_outputs=(),
+) -> Capture:
+    """Read a labeled C3D file into marker arrays and raw point clouds.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The C3D file.
+    markers : str, sequence of str, MarkerModel or None, default='helen-hayes'
+        The marker model whose markers to pick out. ``None`` takes every
+        labeled physical trajectory of the file, in file order.
+    vertical_axis : {'x', 'y', 'z'}, int or None, default=None
+        Overrides the model's vertical axis. The coordinates are never rotated.
+    on_missing : {'raise', 'ignore'}, default='raise'
+        What to do when the file lacks a model marker entirely: raise a
+        ``ValueError`` naming the markers and the file, or keep an all-NaN
+        column and list the marker in ``missing_markers``.
+    subject : str, optional
+        With several subjects in one file (labels ``Name:LASI``), the prefix
+        whose markers are the model markers; the other subjects' markers stay
+        in the clouds as unlabeled points. Needed only when marker names repeat.
+    model_outputs : sequence of str, default=()
+        More trajectory names to leave out of the clouds as model outputs.
+
+    Returns
+    -------
+    capture : Capture
+        ``marker_arrays``, raw ``frames`` and ``labels``, trajectory names,
+        ``rate``, ``first_frame``, ``missing_markers``, ``units`` and
+        ``units_scale``, and the trajectories left out as ``model_outputs``.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` does not exist.
+    C3DReadError
+        If the file is not a C3D file, is truncated or cannot be parsed (the
+        message names the file and the reason).
+    ValueError
+        If a model marker is missing (with ``on_missing='raise'``) or appears
+        on several trajectories.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from sklearn_mocap.io import read_c3d, write_c3d
+    >>> markers = np.array([[[5.0, 0, 0], [100.0, 0, 0]], [[6.0, 0, 0], [np.nan] * 3]])
+    >>> path = os.path.join(tempfile.mkdtemp(), "trial.c3d")
+    >>> write_c3d(path, markers, markers=["LASI", "RASI"], rate=100.0)
+    >>> cap = read_c3d(path, markers=["LASI", "RASI"])
+    >>> cap.marker_arrays.shape, [f.shape[0] for f in cap.frames]
+    ((2, 2, 3), [2, 1])
+    """
+    path = Path(os.fspath(path))
+    if not path.is_file():
+        raise FileNotFoundError(f"No such C3D file: {path}")
+    _check_on_missing(on_missing)
+    size = path.stat().st_size
+    raw = _check_structure(path, size)
+    try:
+        c3d = ezc3d.c3d(str(path))
+    except (OSError, RuntimeError, ValueError) as exc:
+        raise C3DReadError(f"{path}: ezc3d cannot read it as C3D: {exc}") from None
+    params = c3d["parameters"]
+    if "POINT" not in params:
+        raise C3DReadError(f"{path}: C3D file without a POINT parameter group.")
+    points = c3d["data"]["points"]  # (4, n_traj, n_frames)
+    n_traj, n_frames = points.shape[1], points.shape[2]
+
+    scale = _param(params, "POINT", "SCALE", [])
+    is_float = float(scale[0]) < 0 if len(scale) else raw["float"]
+    expected = _expected_frames(params, raw)
+    if expected is not None:
+        _check_data_size(path, size, raw, expected, is_float)
+        if n_frames < expected:
+            raise C3DReadError(
+                f"{path}: truncated or corrupt C3D file: ezc3d read {n_frames} of the "
+                f"{expected} frames its header announces."
+            )
+
+    file_labels = _point_labels(params)
+    if len(file_labels) < n_traj:
+        raise C3DReadError(
+            f"{path}: {n_traj} point trajectories but only {len(file_labels)} names in "
+            "POINT:LABELS/LABELS2…."
+        )
+    file_labels = file_labels[:n_traj]
+    prefixes, names = zip(*(_split_prefix(s) for s in file_labels)) if n_traj else ((), ())
+
+    units_value = _param(params, "POINT", "UNITS", [])
+    units = str(units_value[0]).strip() if len(units_value) else ""
+    units_scale = _units_scale(units, path)
+    rate_value = _param(params, "POINT", "RATE", [])
+    rate = float(rate_value[0]) if len(rate_value) else float(c3d["header"]["points"]["frame_rate"])
+
+    coords = np.ascontiguousarray(points[:3].transpose(2, 1, 0), dtype=np.float64)
+    present = np.isfinite(coords).all(axis=2) & ~(coords == 0).all(axis=2)
+    coords[~present] = np.nan
+
+    # Which trajectories are the requested model markers.
+    protected = set()
+    if subject is not None and subject not in set(prefixes):
+        raise ValueError(
+            f"{path}: no label has the subject prefix {subject!r}; prefixes in the "
+            f"file: {sorted(set(p for p in prefixes if p)) or 'none'}."
+        )
+    if markers is not None:
+        model = get_marker_model(markers, vertical_axis)
+        wanted = set(model.names)
+        hits = {}
+        for i, (p, n) in enumerate(zip(prefixes, names)):
+            if n in wanted and (subject is None or p == subject):
+                hits.setdefault(n, []).append(i)
+        repeated = {n: ix for n, ix in hits.items() if len(ix) > 1}
+        if repeated:
+            n, ix = next(iter(repeated.items()))
+            raise ValueError(
+                f"{path}: marker {n!r} is stored on {len(ix)} trajectories "
+                f"({', '.join(repr(file_labels[i]) for i in ix)}); pass subject= to choose "
+                "the subject whose markers to read."
+            )
+        protected = {ix[0] for ix in hits.values()}
+
+    listed = _output_groups(params)
+    excluded = {i: listed[n] for i, n in enumerate(names) if n in listed and i not in protected}
+    excluded.update(_classify(names, coords, present, protected | set(excluded), set(model_outputs)))
+    rest = [i for i in range(n_traj) if i not in excluded]
+    excluded.update(_drop_copies(names, coords, present, rest, protected))
+    physical = [i for i in range(n_traj) if i not in excluded]
+
+    if markers is None:
+        labeled = [
+            i
+            for i in physical
+            if names[i] and not _UNLABELED.match(names[i]) and (subject is None or prefixes[i] == subject)
+        ]
+        chosen = [names[i] for i in labeled]
+        if len(set(chosen)) != len(chosen):
+            dup = next(n for n in chosen if chosen.count(n) > 1)
+            raise ValueError(
+                f"{path}: marker {dup!r} is stored on several trajectories; pass subject= "
+                "or an explicit marker list."
+            )
+        if not chosen:
+            raise ValueError(f"{path}: no labeled physical marker to build a model from.")
+        model = get_marker_model(chosen, vertical_axis)
+        protected = set(labeled)
+        hits = {names[i]: [i] for i in labeled}
+
+    missing = tuple(n for n in model.names if n not in hits)
+    if missing and on_missing == "raise":
+        by_case = {n.lower(): n for n in names}
+        near = [f"{by_case[m.lower()]!r}" for m in missing if m.lower() in by_case]
+        hint = f"; the file has {', '.join(near)} (names are case-sensitive)" if near else ""
+        raise ValueError(
+            f"{path}: the file lacks marker(s) {', '.join(missing)} of marker model "
+            f"{model.name!r}{hint} (pass on_missing='ignore' to read it with NaN columns)."
+        )
+
+    marker_arrays = np.full((n_frames, model.n_markers, 3), np.nan)
+    traj_label = np.full(n_traj, -1, dtype=np.int64)
+    for j, n in enumerate(model.names):
+        if n in hits:
+            marker_arrays[:, j] = coords[:, hits[n][0]]
+            traj_label[hits[n][0]] = j
+    marker_arrays *= units_scale
+
+    physical = np.asarray(physical, dtype=np.int64)
+    traj_names = tuple(names[i] for i in physical)
+    sub_coords = coords[:, physical] * units_scale
+    sub_present = present[:, physical]
+    sub_label = traj_label[physical]
+    frames, labels, point_traj = [], [], []
+    for f in range(n_frames):
+        idx = np.flatnonzero(sub_present[f])
+        frames.append(np.ascontiguousarray(sub_coords[f, idx]))
+        labels.append(sub_label[idx])
+        point_traj.append(idx.astype(np.int64))
+
+    return Capture(
+        marker_arrays=marker_arrays,
+        model=model,
+        frames=frames,
+        labels=labels,
+        trajectory_names=traj_names,
+        point_trajectory=point_traj,
+        rate=rate,
+        first_frame=int(c3d["header"]["points"]["first_frame"]) + 1,
+        source=str(path),
+        missing_markers=missing,
+        units=units or "mm",
+        units_scale=units_scale,
+        model_outputs={file_labels[i]: r for i, r in sorted(excluded.items())},
+    )
+
+
+# ---------------------------------------------------------------------------
+# writing
+
+
+def _resolve_write_input(X, labels, markers, extra_points):
+    """Bring the three accepted inputs to marker arrays + unlabeled points per frame."""
+    if isinstance(X, Capture):
+        if labels is not None or extra_points is not None:
+            raise ValueError("Pass a Capture alone: its frames and labels are written.")
+        model = X.model if markers is None else get_marker_model(markers)
+        if model.names != X.model.names:
+            raise ValueError(
+                f"markers={list(model.names)} differ from the capture's model "
+                f"{list(X.model.names)}."
+            )
+        frames, label_list = X.frames, X.labels
+    elif labels is None:
+        model = get_marker_model("helen-hayes" if markers is None else markers)
+        arrays = check_marker_arrays(X, model.n_markers)
+        if extra_points is None:
+            extra = [np.empty((0, 3))] * arrays.shape[0]
+        else:
+            extra = check_frames(extra_points)
+            if len(extra) != arrays.shape[0]:
+                raise ValueError(
+                    f"extra_points has {len(extra)} frames but the marker arrays have "
+                    f"{arrays.shape[0]}."
+                )
+        return model, arrays, extra
+    else:
+        if extra_points is not None:
+            raise ValueError("extra_points goes with marker arrays; with frames, label the extra points -1.")
+        model = get_marker_model("helen-hayes" if markers is None else markers)
+        frames, mask = check_frames(X, return_mask=True)
+        label_list = check_labels(labels, frames, model.n_markers, marker_names=model.names, mask=mask)
+    arrays = np.full((len(frames), model.n_markers, 3), np.nan)
+    extra = []
+    for i, (pts, lab) in enumerate(zip(frames, label_list)):
+        is_marker = lab >= 0
+        arrays[i, lab[is_marker]] = pts[is_marker]
+        extra.append(pts[~is_marker])
+    return model, arrays, extra
+
+
+def write_c3d(
+    path,
+    X,
+    labels=None,
+    markers=None,
+    *,
+    extra_points=None,
+    rate=None,
+    first_frame=None,
+    units="mm",
+):
+    """Write a labeled C3D file: one trajectory per model marker plus unlabeled points.
+
+    Accepts what a labeler produces (frames and labels), marker arrays (with
+    optional extra unlabeled points) or a :class:`Capture`. Points labeled
+    ``-1`` are packed, frame by frame, into trajectories named ``*0``, ``*1``,
+    … (the first free slots), so no point is lost; which unlabeled point
+    belongs to which trajectory over time is not kept.
+
+    Coordinates are stored as 32-bit floats (C3D's float format), so a value
+    comes back with a relative error below 6e-8 (about 1e-4 mm at 2 m); data
+    read from a float C3D in mm comes back exactly. Absent markers are written
+    with residual -1 (what readers take for "missing"); a point exactly at
+    ``(0, 0, 0)`` reads back as missing, the zero convention of some writers.
+    The file is written to
+    a temporary file in the same folder and moved into place, so an error
+    never leaves a half-written file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Target ``.c3d`` file; overwritten if it exists.
+    X : list of ndarray of shape (n_points, 3), ndarray or Capture
+        Frames (with ``labels``), marker arrays ``(n_frames, n_markers, 3)``
+        with NaN for absent markers (without ``labels``), or a Capture.
+    labels : list of array-like, optional
+        Marker index (or name) of every point of every frame, ``-1`` for an
+        unlabeled point. Given: ``X`` are frames; omitted: marker arrays.
+    markers : str, sequence of str or MarkerModel, optional
+        The marker model; defaults to the capture's model, else
+        ``'helen-hayes'``.
+    extra_points : list of array-like of shape (n_extra, 3), optional
+        Unlabeled points per frame to write beside marker arrays.
+    rate : float, optional
+        Frame rate in Hz (default: the capture's, else 100).
+    first_frame : int, optional
+        1-based number of the first frame (default: the capture's, else 1).
+    units : {'mm', 'cm', 'm'}, default='mm'
+        Unit to store; the input is in millimetres and is converted.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from sklearn_mocap.io import read_c3d, write_c3d
+    >>> frames = [np.array([[0.0, 5, 0], [10.0, 0, 0], [50.0, 50, 50]])]
+    >>> path = os.path.join(tempfile.mkdtemp(), "labeled.c3d")
+    >>> write_c3d(path, frames, [[1, 0, -1]], markers=["LASI", "RASI"])
+    >>> cap = read_c3d(path, markers=["LASI", "RASI"])
+    >>> cap.marker_arrays[0].tolist(), cap.trajectory_names
+    ([[10.0, 0.0, 0.0], [0.0, 5.0, 0.0]], ('LASI', 'RASI', '*0'))
+    """
+    model, arrays, extra = _resolve_write_input(X, labels, markers, extra_points)
+    if isinstance(X, Capture):
+        rate = X.rate if rate is None else rate
+        first_frame = X.first_frame if first_frame is None else first_frame
+    rate = 100.0 if rate is None else float(rate)
+    first_frame = 1 if first_frame is None else int(first_frame)
+    if not np.isfinite(rate) or rate <= 0:
+        raise ValueError(f"rate must be a positive number of frames per second; got {rate}.")
+    if first_frame < 1:
+        raise ValueError(f"first_frame is 1-based and must be >= 1; got {first_frame}.")
+    scale = 1.0 / _units_scale(units, "write_c3d")
+    if str(units).strip() == "":
+        raise ValueError("units must be 'mm', 'cm' or 'm'.")
+
+    n_frames, n_markers = arrays.shape[0], arrays.shape[1]
+    if n_frames == 0:
+        raise ValueError("Nothing to write: a C3D file needs at least one frame.")
+    n_slots = max((len(e) for e in extra), default=0)
+    slot_names = [f"*{k}" for k in range(n_slots)]
+    clash = set(slot_names) & set(model.names)
+    if clash:
+        raise ValueError(f"Model marker names {sorted(clash)} clash with unlabeled slot names.")
+    n_traj = n_markers + n_slots
+    xyz = np.full((n_frames, n_traj, 3), np.nan)
+    xyz[:, :n_markers] = arrays
+    for i, e in enumerate(extra):
+        xyz[i, n_markers : n_markers + len(e)] = e
+    absent = np.isnan(xyz).any(axis=2)
+
+    data = np.ones((4, n_traj, n_frames))
+    data[:3] = (xyz * scale).transpose(2, 1, 0)
+    data[:3, absent.T] = 0.0  # the residual says "missing"; keep the numbers plain
+    residuals = np.where(absent.T, -1.0, 0.0)[None]
+
+    c3d = ezc3d.c3d()
+    c3d["parameters"]["POINT"]["RATE"]["value"] = [rate]
+    c3d["parameters"]["POINT"]["LABELS"]["value"] = list(model.names) + slot_names
+    c3d["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = [""] * n_traj
+    c3d["parameters"]["POINT"]["UNITS"]["value"] = [str(units).strip()]
+    c3d["header"]["points"]["first_frame"] = first_frame - 1
+    c3d["data"]["points"] = data
+    c3d["data"]["meta_points"] = {
+        "residuals": residuals,
+        "camera_masks": np.zeros((7, n_traj, n_frames), dtype=bool),
+    }
+    c3d.add_parameter("MANUFACTURER", "SOFTWARE", ["sklearn-mocap"])
+    target = Path(os.fspath(path))
+    with _atomic_target(target, suffix=".c3d") as tmp:
+        c3d.write(str(tmp))

@@ -1,0 +1,179 @@
+"""The :class:`Capture` record that every reader returns, and helpers shared by writers."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..markers import MarkerModel
+
+__all__ = ["Capture"]
+
+#: Factor that turns a length in these units into millimetres.
+_TO_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
+
+
+def _units_scale(units, source) -> float:
+    """Millimetres per unit of ``units`` (``''`` counts as mm, as most writers mean)."""
+    key = str(units).strip().lower()
+    if key == "":
+        return 1.0
+    if key not in _TO_MM:
+        raise ValueError(
+            f"{source}: unknown length unit {units!r}; supported units are "
+            f"{', '.join(sorted(_TO_MM))}."
+        )
+    return _TO_MM[key]
+
+
+def _check_on_missing(on_missing) -> str:
+    if on_missing not in ("raise", "ignore"):
+        raise ValueError(f"on_missing must be 'raise' or 'ignore'; got {on_missing!r}.")
+    return on_missing
+
+
+@contextlib.contextmanager
+def _atomic_target(path, suffix=""):
+    """Yield a temporary path beside ``path``; move it onto ``path`` only on success.
+
+    The temporary file lives in the same folder so that :func:`os.replace` is an
+    atomic rename: a reader sees either the old file or the complete new one,
+    never a half-written file, and an error leaves nothing behind.
+    """
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"Cannot write {path}: folder {path.parent} does not exist.")
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp{suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+@dataclass(repr=False, eq=False)
+class Capture:
+    """One recorded trial: the labeled view and the raw point clouds.
+
+    Readers (:func:`~sklearn_mocap.io.read_c3d`, :func:`~sklearn_mocap.io.read_trc`)
+    return it. All coordinates are float64 millimetres in the lab's own frame
+    (never rotated); ``model.vertical_axis`` says which axis is up.
+
+    Parameters
+    ----------
+    marker_arrays : ndarray of shape (n_frames, n_markers, 3)
+        Model markers in model order, NaN where a marker is absent in a frame.
+    model : MarkerModel
+        The marker model the labels refer to.
+    frames : list of ndarray of shape (n_points, 3)
+        The raw cloud of every frame: every physical point present (model
+        markers, other markers of the lab's set, unlabeled trajectories), no
+        model output. Points come in the file's trajectory order.
+    labels : list of ndarray of shape (n_points,), dtype int64
+        Model marker index of every cloud point, ``-1`` for a point that is
+        no model marker.
+    trajectory_names : tuple of str
+        Names of the physical trajectories of the file (subject prefixes
+        stripped), the ones cloud points come from.
+    point_trajectory : list of ndarray of shape (n_points,), dtype int64
+        For every cloud point, its index in ``trajectory_names``.
+    rate : float
+        Frame rate in Hz.
+    first_frame : int
+        Number of the first frame, 1-based, as the file's header counts it.
+    source : str
+        Path of the file read, or ``''``.
+    missing_markers : tuple of str, default=()
+        Model markers the file lacks entirely (their columns are all NaN).
+    units : str, default='mm'
+        The length unit the file stores.
+    units_scale : float, default=1.0
+        Factor applied to the file's numbers to get millimetres.
+    model_outputs : dict of str to str, default={}
+        Trajectories left out of the clouds because they are model outputs or
+        copies, with the rule that recognised each.
+
+    Attributes
+    ----------
+    marker_names : tuple of str
+        ``model.names``.
+    n_frames : int
+        Number of frames.
+    vertical_axis : str or int
+        ``model.vertical_axis``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn_mocap.io import Capture
+    >>> from sklearn_mocap.markers import MarkerModel
+    >>> cap = Capture(
+    ...     marker_arrays=np.array([[[0.0, 0, 0], [np.nan] * 3]]),
+    ...     model=MarkerModel(["A", "B"]),
+    ...     frames=[np.array([[0.0, 0, 0], [5.0, 5, 5]])],
+    ...     labels=[np.array([0, -1])],
+    ...     trajectory_names=("A", "*1"),
+    ...     point_trajectory=[np.array([0, 1])],
+    ...     rate=100.0, first_frame=1, source="")
+    >>> cap.n_frames, cap.point_names(0)
+    (1, ['A', '*1'])
+    """
+
+    marker_arrays: np.ndarray
+    model: MarkerModel
+    frames: list
+    labels: list
+    trajectory_names: tuple
+    point_trajectory: list
+    rate: float
+    first_frame: int
+    source: str
+    missing_markers: tuple = ()
+    units: str = "mm"
+    units_scale: float = 1.0
+    model_outputs: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        n = len(self.frames)
+        if not (len(self.labels) == len(self.point_trajectory) == n == len(self.marker_arrays)):
+            raise ValueError(
+                f"Capture parts disagree on the number of frames: {len(self.marker_arrays)} "
+                f"marker-array frames, {n} clouds, {len(self.labels)} label arrays, "
+                f"{len(self.point_trajectory)} trajectory-index arrays."
+            )
+        if self.marker_arrays.shape[1:] != (self.model.n_markers, 3):
+            raise ValueError(
+                f"marker_arrays has shape {self.marker_arrays.shape}; the model has "
+                f"{self.model.n_markers} markers."
+            )
+        self.trajectory_names = tuple(self.trajectory_names)
+        self.missing_markers = tuple(self.missing_markers)
+
+    @property
+    def marker_names(self) -> tuple:
+        return self.model.names
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.frames)
+
+    @property
+    def vertical_axis(self):
+        return self.model.vertical_axis
+
+    def point_names(self, frame: int) -> list:
+        """Trajectory name of every cloud point of one frame."""
+        return [self.trajectory_names[k] for k in self.point_trajectory[frame]]
+
+    def __repr__(self):
+        return (
+            f"Capture(source={self.source!r}, n_frames={self.n_frames}, "
+            f"model={self.model.name!r} ({self.model.n_markers} markers), rate={self.rate}, "
+            f"trajectories={len(self.trajectory_names)}, missing_markers={list(self.missing_markers)})"
+        )

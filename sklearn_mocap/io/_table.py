@@ -1,0 +1,271 @@
+"""Long tables: one row per point, for pandas, spreadsheets and CSV files.
+
+Columns:
+
+``frame`` (int64)
+    Index of the frame, from 0.
+``point`` (int64)
+    Position of the point inside its frame, from 0; keeps the cloud order.
+``x``, ``y``, ``z`` (float64)
+    Coordinates.
+``label`` (str)
+    Marker name, or ``''`` (the empty string) for a point that is no model
+    marker.
+``label_index`` (int64)
+    Marker index in the model, ``-1`` for no marker. Redundant with ``label``
+    on purpose: the integers survive a change of marker model names, the names
+    survive a reordering of the model; :func:`from_table` checks that both agree.
+
+An empty frame has no row. To bring back trailing empty frames,
+:func:`to_table` records the number of frames in ``DataFrame.attrs['n_frames']``
+and :func:`from_table` / :func:`read_table` take ``n_frames=``; without either,
+the frames run up to the largest ``frame`` value.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..frames import check_frames, check_labels
+from ..markers import get_marker_model
+from ._capture import Capture, _atomic_target
+
+__all__ = ["from_table", "read_table", "to_table", "write_table"]
+
+_COLUMNS = ["frame", "point", "x", "y", "z", "label", "label_index"]
+_SEPARATORS = {".csv": ",", ".tsv": "\t"}
+
+
+def to_table(frames, labels=None, markers="helen-hayes") -> pd.DataFrame:
+    """Frames and labels as a long DataFrame, one row per point.
+
+    Parameters
+    ----------
+    frames : list of array-like of shape (n_points, 3), padded ndarray, or Capture
+        The clouds. A Capture brings its own labels and model.
+    labels : list of array-like, optional
+        Marker index or name of every point, ``-1`` for none. Required unless
+        ``frames`` is a Capture.
+    markers : str, sequence of str or MarkerModel, default='helen-hayes'
+        The marker model the labels refer to (ignored for a Capture).
+
+    Returns
+    -------
+    table : DataFrame
+        Columns ``frame, point, x, y, z, label, label_index``;
+        ``table.attrs['n_frames']`` holds the number of frames.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn_mocap.io import to_table
+    >>> frames = [np.array([[0.0, 1, 2], [3.0, 4, 5]]), np.empty((0, 3))]
+    >>> table = to_table(frames, [[1, -1], []], markers=["LASI", "RASI"])
+    >>> table[["frame", "point", "label", "label_index"]].to_dict("list")
+    {'frame': [0, 0], 'point': [0, 1], 'label': ['RASI', ''], 'label_index': [1, -1]}
+    >>> table.attrs["n_frames"]
+    2
+    """
+    if isinstance(frames, Capture):
+        if labels is not None:
+            raise ValueError("Pass a Capture alone: it brings its own labels.")
+        model = frames.model
+        frames, labels = frames.frames, frames.labels
+    else:
+        model = get_marker_model(markers)
+    frames, mask = check_frames(frames, return_mask=True)
+    labels = check_labels(labels, frames, model.n_markers, marker_names=model.names, mask=mask)
+    sizes = np.array([len(f) for f in frames], dtype=np.int64)
+    points = np.vstack(frames) if frames else np.empty((0, 3))
+    label_index = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
+    names = np.array(list(model.names) + [""], dtype=object)
+    table = pd.DataFrame(
+        {
+            "frame": np.repeat(np.arange(len(frames), dtype=np.int64), sizes),
+            "point": np.concatenate([np.arange(s, dtype=np.int64) for s in sizes])
+            if len(sizes)
+            else np.empty(0, dtype=np.int64),
+            "x": points[:, 0],
+            "y": points[:, 1],
+            "z": points[:, 2],
+            # index -1 picks the trailing "" of ``names``.
+            "label": pd.array(names[label_index].tolist(), dtype=str),
+            "label_index": label_index.astype(np.int64),
+        }
+    )
+    table.attrs["n_frames"] = len(frames)
+    return table
+
+
+def from_table(table, markers="helen-hayes", n_frames=None):
+    """Frames and labels back from a long table (inverse of :func:`to_table`).
+
+    Parameters
+    ----------
+    table : DataFrame
+        Needs ``frame, x, y, z`` and ``label_index`` or ``label``; ``point``
+        orders the points of a frame (row order otherwise).
+    markers : str, sequence of str or MarkerModel, default='helen-hayes'
+        The marker model the labels refer to.
+    n_frames : int, optional
+        Number of frames; defaults to ``table.attrs['n_frames']``, else one
+        more than the largest ``frame``.
+
+    Returns
+    -------
+    frames : list of ndarray of shape (n_points, 3)
+    labels : list of ndarray of shape (n_points,), dtype int64
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn_mocap.io import from_table, to_table
+    >>> table = to_table([np.eye(3)], [[0, -1, 1]], markers=["LASI", "RASI"])
+    >>> frames, labels = from_table(table, markers=["LASI", "RASI"])
+    >>> labels[0].tolist()
+    [0, -1, 1]
+    """
+    model = get_marker_model(markers)
+    if not isinstance(table, pd.DataFrame):
+        raise ValueError(f"Expected a pandas DataFrame; got {type(table).__name__}.")
+    columns = set(table.columns)
+    lacking = [c for c in ("frame", "x", "y", "z") if c not in columns]
+    if not {"label", "label_index"} & columns:
+        lacking.append("label or label_index")
+    if lacking:
+        raise ValueError(
+            f"The table lacks column(s) {', '.join(lacking)}; it has "
+            f"{', '.join(map(str, table.columns))}."
+        )
+    frame = table["frame"].to_numpy()
+    if frame.size and (frame.dtype.kind not in "iu" or frame.min() < 0):
+        if frame.dtype.kind == "f" and np.all(frame == np.round(frame)) and frame.min() >= 0:
+            frame = frame.astype(np.int64)
+        else:
+            raise ValueError("Column 'frame' must hold whole numbers >= 0.")
+    frame = frame.astype(np.int64)
+    if n_frames is None:
+        n_frames = table.attrs.get("n_frames", int(frame.max()) + 1 if frame.size else 0)
+    n_frames = int(n_frames)
+    if frame.size and frame.max() >= n_frames:
+        raise ValueError(f"The table has frame {int(frame.max())} but n_frames={n_frames}.")
+
+    n = model.n_markers
+    if "label_index" in table.columns:
+        index = table["label_index"].to_numpy()
+        if index.size and (index.dtype.kind not in "iu" or index.min() < -1 or index.max() >= n):
+            raise ValueError(f"Column 'label_index' must hold integers in -1..{n - 1}.")
+        index = index.astype(np.int64)
+        if "label" in table.columns:
+            names = np.array(list(model.names) + [""], dtype=object)
+            given = table["label"].fillna("").astype(str).to_numpy(dtype=object)
+            bad = np.flatnonzero(names[index] != given)
+            if bad.size:
+                row = bad[0]
+                raise ValueError(
+                    f"Row {row}: label {given[row]!r} disagrees with label_index {index[row]} "
+                    f"({names[index[row]]!r} in this model)."
+                )
+    else:
+        position = {name: j for j, name in enumerate(model.names)}
+        position[""] = -1
+        given = table["label"].fillna("").astype(str).tolist()
+        unknown = sorted({g for g in given if g not in position})
+        if unknown:
+            raise ValueError(
+                f"Unknown marker name(s) {', '.join(map(repr, unknown))} in column 'label'; "
+                f"known names: {', '.join(model.names)}."
+            )
+        index = np.array([position[g] for g in given], dtype=np.int64)
+
+    order_keys = (table["point"].to_numpy(), frame) if "point" in table.columns else (frame,)
+    order = np.lexsort(order_keys)
+    xyz = table[["x", "y", "z"]].to_numpy(dtype=np.float64)[order]
+    index, frame = index[order], frame[order]
+    offsets = np.zeros(n_frames + 1, dtype=np.int64)
+    np.cumsum(np.bincount(frame, minlength=n_frames), out=offsets[1:])
+    frames = [np.ascontiguousarray(xyz[offsets[i] : offsets[i + 1]]) for i in range(n_frames)]
+    labels = [index[offsets[i] : offsets[i + 1]].copy() for i in range(n_frames)]
+    frames = check_frames(frames)
+    check_labels(labels, frames, n, marker_names=model.names)
+    return frames, labels
+
+
+def _separator(path: Path) -> str:
+    suffixes = [s.lower() for s in path.suffixes]
+    if suffixes and suffixes[-1] in (".gz", ".bz2", ".xz", ".zip", ".zst"):
+        suffixes = suffixes[:-1]  # pandas (de)compresses by extension
+    if not suffixes or suffixes[-1] not in _SEPARATORS:
+        raise ValueError(
+            f"{path}: unknown table format; use a .csv or .tsv name (optionally "
+            "compressed: .csv.gz)."
+        )
+    return _SEPARATORS[suffixes[-1]]
+
+
+def write_table(path, frames, labels=None, markers="helen-hayes"):
+    """Write frames and labels as a long table, CSV or TSV by the file's extension.
+
+    Floats are written in their shortest exact form, so :func:`read_table`
+    gets the same float64 values back. The write is atomic.
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.csv`` or ``.tsv`` (``.gz`` and other pandas compressions allowed).
+    frames, labels, markers
+        As for :func:`to_table`; ``frames`` may be a DataFrame from it.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from sklearn_mocap.io import read_table, write_table
+    >>> path = os.path.join(tempfile.mkdtemp(), "clouds.csv")
+    >>> write_table(path, [np.array([[0.1, 0.2, 0.3]])], [[-1]], markers=["LASI"])
+    >>> frames, labels = read_table(path, markers=["LASI"])
+    >>> frames[0].tolist(), labels[0].tolist()
+    ([[0.1, 0.2, 0.3]], [-1])
+    """
+    path = Path(os.fspath(path))
+    sep = _separator(path)
+    table = frames if isinstance(frames, pd.DataFrame) else to_table(frames, labels, markers)
+    suffix = "".join(path.suffixes[-2:]) if len(path.suffixes) > 1 else path.suffix
+    with _atomic_target(path, suffix=suffix) as tmp:
+        table.to_csv(tmp, sep=sep, index=False)
+
+
+def read_table(path, markers="helen-hayes", n_frames=None, *, return_table=False):
+    """Read a long table written by :func:`write_table` back into frames and labels.
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.csv`` or ``.tsv`` file (optionally compressed).
+    markers : str, sequence of str or MarkerModel, default='helen-hayes'
+    n_frames : int, optional
+        Number of frames, to bring back trailing empty frames (a table has no
+        row for an empty frame).
+    return_table : bool, default=False
+        Return the DataFrame instead of ``(frames, labels)``.
+
+    Returns
+    -------
+    frames, labels : lists, or table : DataFrame
+    """
+    path = Path(os.fspath(path))
+    sep = _separator(path)
+    table = pd.read_csv(
+        path,
+        sep=sep,
+        # Marker names such as "NA" must stay strings, and "" means "unlabeled".
+        keep_default_na=False,
+        dtype={"label": str},
+    )
+    if return_table:
+        return table
+    return from_table(table, markers, n_frames)

@@ -1,0 +1,491 @@
+"""Solvers: find the labelings of a marker subset that a fitted verifier accepts.
+
+:class:`PartialSolver` is the solver S(C, M_s, φ_s) of the paper (Sec. 3.4 and
+4.1): a fitted :class:`~sklearn_mocap.verifier.GeometricAdaBoostVerifier`
+over a marker subset, the order in which the tree search assigns those
+markers, and the per-marker hit rates measured on held-out frames. For one
+frame it answers with a single labeling, or with none: no accepted labeling,
+or several (an ambiguous frame gives no answer, as in the paper).
+"""
+
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.base import BaseEstimator, _fit_context, clone
+from sklearn.utils import check_random_state
+from sklearn.utils._param_validation import HasMethods, Interval
+from sklearn.utils.validation import check_is_fitted
+
+from ._kernels.search import SEARCH_BUDGET_EXCEEDED, search_batch
+from .frames import check_frames, check_labels, frames_to_csr
+from .markers import MarkerModel, get_marker_model
+from .utils import numba_threads
+
+__all__ = ["PartialSolver", "SearchResult", "fit_marker_order", "closing_schedule"]
+
+
+def closing_schedule(order, feature_markers):
+    """Which selected features close at each depth of the search.
+
+    A feature closes at the depth where the last of its markers is assigned.
+
+    Parameters
+    ----------
+    order : array-like of shape (n_markers,)
+        Solver-local marker assigned at each depth.
+    feature_markers : ndarray of shape (n_features, 4)
+        Solver-local marker indices of each feature, ``-1`` in unused slots.
+
+    Returns
+    -------
+    close_ptr : ndarray of shape (n_markers + 1,)
+    close_idx : ndarray of shape (n_features,)
+        ``close_idx[close_ptr[d]:close_ptr[d + 1]]`` close at depth ``d``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn_mocap.solver import closing_schedule
+    >>> tuples = np.array([[0, 1, -1, -1], [2, 0, 1, -1]])
+    >>> ptr, idx = closing_schedule([1, 0, 2], tuples)
+    >>> ptr.tolist(), idx.tolist()
+    ([0, 0, 1, 2], [0, 1])
+    """
+    order = np.asarray(order, dtype=np.int64)
+    depth_of = np.empty(order.size, dtype=np.int64)
+    depth_of[order] = np.arange(order.size)
+    tuples = np.asarray(feature_markers, dtype=np.int64).reshape(-1, 4)
+    closes_at = np.array(
+        [depth_of[t[t >= 0]].max() for t in tuples], dtype=np.int64
+    ).reshape(-1)
+    idx = np.argsort(closes_at, kind="stable").astype(np.int64)
+    ptr = np.zeros(order.size + 1, dtype=np.int64)
+    np.cumsum(np.bincount(closes_at, minlength=order.size), out=ptr[1:])
+    return ptr, idx
+
+
+def fit_marker_order(n_markers, feature_markers, feature_weights):
+    """Greedy marker order that lets strong checks close early.
+
+    Start with the marker that takes part in the most feature weight; then
+    repeatedly add the marker that closes the most weight of features given
+    the markers already placed (ties: the one taking part in more weight).
+    Early pruning is what keeps the depth-first search small.
+
+    Returns
+    -------
+    order : ndarray of shape (n_markers,), int64
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn_mocap.solver import fit_marker_order
+    >>> tuples = np.array([[1, 2, -1, -1], [2, 0, -1, -1]])
+    >>> fit_marker_order(3, tuples, np.array([5.0, 1.0])).tolist()
+    [2, 1, 0]
+    """
+    tuples = np.asarray(feature_markers, dtype=np.int64).reshape(-1, 4)
+    weights = np.asarray(feature_weights, dtype=np.float64)
+    involvement = np.zeros(n_markers)
+    for t, w in zip(tuples, weights):
+        involvement[np.unique(t[t >= 0])] += w
+    placed = np.zeros(n_markers, dtype=bool)
+    order = []
+    closed = np.zeros(len(tuples), dtype=bool)
+    members = [np.unique(t[t >= 0]) for t in tuples]
+    while len(order) < n_markers:
+        best, best_key = -1, None
+        for m in np.flatnonzero(~placed):
+            placed[m] = True
+            gain = sum(
+                weights[f] for f in range(len(tuples)) if not closed[f] and placed[members[f]].all()
+            )
+            placed[m] = False
+            key = (gain, involvement[m], -m)
+            if best_key is None or key > best_key:
+                best, best_key = m, key
+        placed[best] = True
+        order.append(best)
+        for f in range(len(tuples)):
+            if not closed[f] and placed[members[f]].all():
+                closed[f] = True
+    return np.array(order, dtype=np.int64)
+
+
+@dataclass
+class SearchResult:
+    """What the tree search found, frame by frame.
+
+    Attributes
+    ----------
+    n_solutions : ndarray of shape (n_frames,)
+        Accepted labelings found (the search goes on counting past the cap).
+    solutions : ndarray of shape (n_frames, max_solutions, n_markers)
+        Point index (within its frame) of every solver marker, per stored
+        solution; ``-1`` past ``n_solutions``.
+    scores : ndarray of shape (n_frames, max_solutions)
+        Score J of each stored solution.
+    nodes : ndarray of shape (n_frames,)
+        Search nodes visited (assignments tried).
+    budget_exceeded : ndarray of shape (n_frames,), bool
+        Frames given up at the node budget; they get no answer.
+    """
+
+    n_solutions: np.ndarray
+    solutions: np.ndarray
+    scores: np.ndarray
+    nodes: np.ndarray
+    budget_exceeded: np.ndarray
+
+    @property
+    def answered(self) -> np.ndarray:
+        """Frames with exactly one accepted labeling (within the budget)."""
+        return (self.n_solutions == 1) & ~self.budget_exceeded
+
+
+#: Wrong labelings kept per frame and mining round.
+_MINED_PER_FRAME = 8
+
+
+def _mining_frames(marker_arrays, n_frames, n_occlusions, rng):
+    """CSR clouds of training frames (0..n_occlusions markers removed) and their true labels."""
+    from .simulation import simulate_frames
+
+    usable = np.flatnonzero((~np.isnan(marker_arrays[:, :, 0])).sum(axis=1) >= 2)
+    pick = usable if usable.size <= n_frames else np.sort(rng.choice(usable, n_frames, replace=False))
+    k = rng.randint(0, n_occlusions + 1, size=pick.size)
+    frames, labels = simulate_frames(marker_arrays[pick], n_occlusions=k, random_state=rng)
+    points, offsets = frames_to_csr(frames)
+    truth = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
+    return points, offsets, truth
+
+
+def _check_subset(subset, model: MarkerModel) -> np.ndarray:
+    if subset is None:
+        return np.arange(model.n_markers, dtype=np.int64)
+    items = list(subset)
+    if not items:
+        raise ValueError("subset must name at least one marker.")
+    if all(isinstance(s, str) for s in items):
+        idx = model.indices(items)
+    else:
+        idx = np.asarray(items, dtype=np.int64)
+        if idx.min() < 0 or idx.max() >= model.n_markers:
+            raise ValueError(f"subset indices must lie in 0..{model.n_markers - 1}; got {items}.")
+    if np.unique(idx).size != idx.size:
+        raise ValueError(f"subset repeats a marker: {items}.")
+    return np.sort(idx)
+
+
+class PartialSolver(BaseEstimator):
+    """Tree-search solver over a subset of the model's markers, with its own verifier.
+
+    Parameters
+    ----------
+    verifier : GeometricAdaBoostVerifier or None, default=None
+        Template verifier, cloned and fitted on the subset's markers.
+        ``None`` uses ``GeometricAdaBoostVerifier()``.
+    markers : str, sequence of str or MarkerModel, default='helen-hayes'
+        The full marker model (labels returned use its indices).
+    subset : sequence of str or int, or None, default=None
+        The solver's markers (names or indices); ``None`` is the full model.
+    vertical_axis : {'x', 'y', 'z'}, int or None, default=None
+        Overrides the model's vertical axis.
+    min_score : float in (0, 1], default=1.0
+        Lowest score J an accepted labeling may have. ``1`` is the paper's
+        hard rule (any rejecting weak classifier prunes); lower values
+        tolerate a few rejections, which helps on people unlike the training
+        ones and costs more nodes and more ambiguous frames.
+    max_solutions : int, default=2
+        Solutions kept per frame; 2 is enough to tell one from several.
+    node_budget : int, default=200_000
+        Assignments tried per frame before giving the frame up.
+    n_negatives : int, default=4
+        Permuted labelings per training frame for the verifier (see
+        :func:`~sklearn_mocap.verifier.make_verifier_table`).
+    n_mining_rounds : int, default=3
+        Rounds of hard-negative mining: search training frames with the
+        verifier just fitted, add every wrong labeling it accepts to the
+        negatives and select again. Random permutations are easy to reject;
+        the wrong labelings a search meets in a real cloud are not, and
+        without this round the search finds many labelings per frame.
+        ``0`` keeps the verifier fitted on permutations alone.
+    n_mining_frames : int, default=500
+        Training frames searched per mining round.
+    n_occlusions : int, default=0
+        Mining frames get 0 to ``n_occlusions`` markers removed, so that the
+        verifier also learns what a search accepts when one of its markers
+        is missing.
+    random_state : int, RandomState instance or None, default=None
+    n_jobs : int or None, default=None
+        Threads for the search over frames; results do not depend on it.
+
+    Attributes
+    ----------
+    model_ : MarkerModel
+    subset_ : ndarray of shape (n_subset,)
+        Indices of the solver's markers in the full model.
+    verifier_ : GeometricAdaBoostVerifier
+        Fitted on the subset.
+    order_ : ndarray of shape (n_subset,)
+        Solver-local marker assigned at each depth.
+    close_ptr_, close_idx_ : ndarray
+        Which features close at each depth.
+    hit_rates_ : ndarray of shape (n_subset,) or None
+        Set by :meth:`measure_hit_rates`.
+
+    Examples
+    --------
+    >>> from sklearn_mocap.datasets import make_synthetic_gait
+    >>> from sklearn_mocap.solver import PartialSolver
+    >>> data = make_synthetic_gait(n_people=3, n_frames_per_person=200, random_state=0)
+    >>> solver = PartialSolver(subset=["LASI", "RASI", "SACR", "LTHI", "RTHI"], random_state=0)
+    >>> solver = solver.fit(data.marker_arrays)
+    >>> labels = solver.predict(data.frames[:5])
+    >>> [int((lab >= 0).sum()) for lab in labels]
+    [5, 5, 5, 5, 5]
+    """
+
+    _parameter_constraints: dict = {
+        "verifier": [None, HasMethods(["fit", "predict"])],
+        "markers": [str, list, tuple, MarkerModel],
+        "subset": [None, list, tuple, np.ndarray],
+        "vertical_axis": [None, str, Interval(numbers.Integral, 0, 2, closed="both")],
+        "min_score": [Interval(numbers.Real, 0, 1, closed="right")],
+        "max_solutions": [Interval(numbers.Integral, 2, None, closed="left")],
+        "node_budget": [Interval(numbers.Integral, 1, None, closed="left")],
+        "n_negatives": [Interval(numbers.Integral, 1, None, closed="left")],
+        "n_mining_rounds": [Interval(numbers.Integral, 0, None, closed="left")],
+        "n_mining_frames": [Interval(numbers.Integral, 1, None, closed="left")],
+        "n_occlusions": [Interval(numbers.Integral, 0, None, closed="left")],
+        "random_state": ["random_state"],
+        "n_jobs": [None, numbers.Integral],
+    }
+
+    def __init__(
+        self,
+        verifier=None,
+        markers="helen-hayes",
+        subset=None,
+        vertical_axis=None,
+        min_score=1.0,
+        max_solutions=2,
+        node_budget=200_000,
+        n_negatives=4,
+        n_mining_rounds=3,
+        n_mining_frames=500,
+        n_occlusions=0,
+        random_state=None,
+        n_jobs=None,
+    ):
+        self.verifier = verifier
+        self.markers = markers
+        self.subset = subset
+        self.vertical_axis = vertical_axis
+        self.min_score = min_score
+        self.max_solutions = max_solutions
+        self.node_budget = node_budget
+        self.n_negatives = n_negatives
+        self.n_mining_rounds = n_mining_rounds
+        self.n_mining_frames = n_mining_frames
+        self.n_occlusions = n_occlusions
+        self.random_state = random_state
+        self.n_jobs = n_jobs
+
+    @_fit_context(prefer_skip_nested_validation=False)
+    def fit(self, X, y=None):
+        """Fit the subset's verifier on marker arrays and order the search.
+
+        Parameters
+        ----------
+        X : ndarray of shape (n_frames, n_markers, 3)
+            Labeled marker arrays of the full model (NaN for absent markers).
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        self : PartialSolver
+        """
+        from .frames import check_marker_arrays
+        from .verifier import GeometricAdaBoostVerifier, make_verifier_table
+
+        self.model_ = get_marker_model(self.markers, self.vertical_axis)
+        marker_arrays = check_marker_arrays(X, self.model_.n_markers)
+        self.subset_ = _check_subset(self.subset, self.model_)
+        sub_model = MarkerModel(
+            tuple(self.model_.names[j] for j in self.subset_), self.model_.vertical_axis, name=self.model_.name
+        )
+        rng = check_random_state(self.random_state)
+        seed_table, seed_verifier = rng.randint(np.iinfo(np.int32).max, size=2)
+        table, target, severity = make_verifier_table(
+            marker_arrays[:, self.subset_],
+            n_negatives=self.n_negatives,
+            mirror=sub_model.mirror,
+            random_state=seed_table,
+        )
+        template = GeometricAdaBoostVerifier() if self.verifier is None else self.verifier
+        self.verifier_ = clone(template).set_params(markers=sub_model, random_state=seed_verifier)
+        problem = self.verifier_._prepare(table, target, sample_weight=severity)
+        self.verifier_._solve(problem)
+        self._mine(problem, _mining_frames(marker_arrays, self.n_mining_frames, self.n_occlusions, rng))
+        self.hit_rates_ = None
+        return self
+
+    def _mine(self, problem, mining):
+        """Hard-negative mining: add the wrong labelings the search accepts, select again."""
+        points, offsets, truth = mining
+        mask = np.ones(len(points), dtype=np.bool_)
+        self.n_mined_negatives_ = 0
+        for _ in range(self.n_mining_rounds):
+            self._set_schedule()
+            result = self._search_csr(points, offsets, mask, max_solutions=_MINED_PER_FRAME)
+            stored = np.arange(_MINED_PER_FRAME)[None, :] < np.minimum(result.n_solutions, _MINED_PER_FRAME)[:, None]
+            chosen = result.solutions + offsets[:-1, None, None]
+            wrong = (truth[np.where(stored[..., None], chosen, 0)] != self.subset_) & stored[..., None]
+            bad = wrong.any(axis=2)
+            if not bad.any():
+                break
+            rows = points[chosen[bad]]
+            problem = problem.with_negatives(rows, wrong[bad].sum(axis=1), self.verifier_.vertical_axis_)
+            self.verifier_._solve(problem)
+            self.n_mined_negatives_ += int(bad.sum())
+        self._set_schedule()
+
+    def _set_schedule(self):
+        v = self.verifier_
+        self.order_ = fit_marker_order(len(self.subset_), v.feature_markers_, v.feature_weights_)
+        self.close_ptr_, self.close_idx_ = closing_schedule(self.order_, v.feature_markers_)
+
+    def _fit_from_evidence(self, evidence, template, seed, mining):
+        """Fit from the work shared by an ensemble search (no feature recomputation).
+
+        ``mining`` is the CSR ``(points, offsets, truth)`` of the training
+        frames searched for hard negatives.
+        """
+        self.model_ = evidence.model
+        self.subset_ = _check_subset(self.subset, self.model_)
+        self.verifier_ = clone(template).set_params(
+            markers=self.model_.subset([self.model_.names[j] for j in self.subset_]), random_state=seed
+        )
+        problem = self.verifier_._fit_from_evidence(evidence, self.subset_)
+        self._mine(problem, mining)
+        self.hit_rates_ = None
+        return self
+
+    def measure_hit_rates(self, frames, labels, min_answers=1):
+        """Per-marker hit rates P_i(S) on labeled frames (paper Sec. 3.1).
+
+        The hit rate of marker ``i`` is the share of the solver's answers that
+        label ``i`` correctly: how far a proposal of this solver can be
+        trusted. Frames without an answer do not count; the answer rate is
+        stored beside it.
+
+        Parameters
+        ----------
+        frames : list of array-like of shape (n_points, 3)
+            Held-out frames, typically with simulated occlusions and ghosts.
+        labels : list of array-like of shape (n_points,)
+            Their true labels (full-model indices, ``-1`` for no marker).
+        min_answers : int, default=1
+            Fewer answers than this leave the hit rates undefined (NaN):
+            a solver that almost never answers has not shown anything.
+
+        Returns
+        -------
+        hit_rates : ndarray of shape (n_subset,)
+            Also stored as ``hit_rates_``; ``answer_rate_`` is the share of
+            frames answered and ``n_answers_`` their number.
+        """
+        check_is_fitted(self)
+        frames, mask = check_frames(frames, return_mask=True)
+        labels = check_labels(labels, frames, self.model_.n_markers, marker_names=self.model_.names, mask=mask)
+        points, offsets = frames_to_csr(frames)
+        result = self._search_csr(points, offsets, np.ones(len(points), dtype=np.bool_))
+        truth = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
+        self.hit_rates_ = self._hit_rates_from(result, offsets, truth, min_answers)
+        return self.hit_rates_
+
+    def _hit_rates_from(self, result, offsets, truth, min_answers):
+        answered = np.flatnonzero(result.answered)
+        self.n_answers_ = int(answered.size)
+        self.answer_rate_ = answered.size / max(len(offsets) - 1, 1)
+        if answered.size < max(min_answers, 1):
+            return np.full(len(self.subset_), np.nan)
+        chosen = result.solutions[answered, 0] + offsets[answered, None]
+        return (truth[chosen] == self.subset_[None, :]).mean(axis=0)
+
+    def _search_csr(self, points, offsets, mask, max_solutions=None):
+        v = self.verifier_
+        with numba_threads(self.n_jobs):
+            n_sol, sol, scores, nodes, status = search_batch(
+                points,
+                offsets,
+                mask,
+                self.order_,
+                self.close_ptr_,
+                self.close_idx_,
+                v.feature_kinds_,
+                v.feature_markers_,
+                v.feature_lower_,
+                v.feature_upper_,
+                v.feature_weights_,
+                v.vertical_axis_,
+                float(self.min_score),
+                int(self.max_solutions if max_solutions is None else max_solutions),
+                int(self.node_budget),
+            )
+        return SearchResult(n_sol, sol, scores, nodes, status == SEARCH_BUDGET_EXCEEDED)
+
+    def search(self, frames, candidates=None) -> SearchResult:
+        """Run the tree search on every frame.
+
+        Parameters
+        ----------
+        frames : list of array-like of shape (n_points, 3) or padded 3-D array
+        candidates : list of bool arrays, optional
+            Per frame, which points the search may use (default all).
+
+        Returns
+        -------
+        result : SearchResult
+        """
+        check_is_fitted(self)
+        frames = check_frames(frames)
+        points, offsets = frames_to_csr(frames)
+        if candidates is None:
+            mask = np.ones(len(points), dtype=np.bool_)
+        else:
+            mask = np.concatenate([np.asarray(c, dtype=np.bool_) for c in candidates]) if len(frames) else np.ones(0, bool)
+            if mask.shape[0] != points.shape[0]:
+                raise ValueError("candidates must hold one flag per point of every frame.")
+        return self._search_csr(points, offsets, mask)
+
+    def predict(self, frames):
+        """Label every frame with the unique accepted labeling, or leave it unlabeled.
+
+        Parameters
+        ----------
+        frames : list of array-like of shape (n_points, 3) or padded 3-D array
+
+        Returns
+        -------
+        labels : list of ndarray of shape (n_points,)
+            Full-model marker index of each point the solver labels, ``-1``
+            elsewhere; all ``-1`` for a frame without exactly one answer.
+        """
+        frames = check_frames(frames)
+        result = self.search(frames)
+        return self._labels_from(result, frames)
+
+    def _labels_from(self, result: SearchResult, frames):
+        labels = []
+        for i, frame in enumerate(frames):
+            lab = np.full(len(frame), -1, dtype=np.int64)
+            if result.answered[i]:
+                lab[result.solutions[i, 0]] = self.subset_
+            labels.append(lab)
+        return labels

@@ -1,0 +1,104 @@
+"""The tree-search kernel against the brute-force twin, and its bounds."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import naive
+from sklearn_mocap._kernels.boosting import feature_ranges
+from sklearn_mocap._kernels.search import SEARCH_BUDGET_EXCEEDED, search_batch, search_frame
+from sklearn_mocap.features import build_feature_pool
+from sklearn_mocap.solver import closing_schedule, fit_marker_order
+
+
+def _random_solver(rng, n_markers, n_features, template, tolerance):
+    """Features chosen at random with intervals around a template's values."""
+    pool = build_feature_pool(n_markers)
+    pick = np.sort(rng.choice(pool.n_features, size=min(n_features, pool.n_features), replace=False))
+    kinds = np.ascontiguousarray(pool.kinds[pick])
+    tuples = np.ascontiguousarray(pool.tuples[pick])
+    jitter = template[None] + rng.normal(scale=tolerance, size=(30,) + template.shape)
+    lo, hi, _ = feature_ranges(jitter, kinds, tuples, 2)
+    weights = rng.uniform(1.0, 5.0, size=kinds.size)
+    order = fit_marker_order(n_markers, tuples, weights)
+    ptr, idx = closing_schedule(order, tuples)
+    return kinds, tuples, lo, hi, weights, order, ptr, idx
+
+
+@given(
+    seed=st.integers(0, 10_000),
+    n_markers=st.integers(2, 4),
+    n_extra=st.integers(0, 3),
+    min_score=st.sampled_from([1.0, 0.8, 0.5]),
+)
+def test_kernel_finds_exactly_the_brute_force_solutions(seed, n_markers, n_extra, min_score):
+    rng = np.random.RandomState(seed)
+    template = rng.normal(scale=100.0, size=(n_markers, 3))
+    kinds, tuples, lo, hi, w, order, ptr, idx = _random_solver(rng, n_markers, 12, template, 15.0)
+    # A cloud: the template moved a bit, plus points near it, shuffled.
+    cloud = np.vstack([template + rng.normal(scale=5.0, size=template.shape),
+                       template[rng.randint(n_markers, size=n_extra)] + rng.normal(scale=20.0, size=(n_extra, 3))])
+    cloud = cloud[rng.permutation(len(cloud))]
+    candidates = np.ones(len(cloud), dtype=np.bool_)
+    n_sol, sol, scores, nodes, status = search_frame(
+        cloud, candidates, order, ptr, idx, kinds, tuples, lo, hi, w, 2, min_score, 1000, 10**7
+    )
+    want, want_scores = naive.search_frame_naive(cloud, candidates, kinds, tuples, lo, hi, w, 2, min_score)
+    got = {tuple(row) for row in sol[:n_sol]}
+    assert status == 0
+    assert n_sol == len(want)
+    assert got == want
+    for row, score in zip(sol[:n_sol], scores[:n_sol]):
+        assert score == pytest.approx(want_scores[tuple(row)])
+
+
+def test_candidates_restrict_the_points_used():
+    rng = np.random.RandomState(0)
+    template = rng.normal(scale=100.0, size=(3, 3))
+    kinds, tuples, lo, hi, w, order, ptr, idx = _random_solver(rng, 3, 10, template, 1.0)
+    cloud = np.vstack([template, template + 0.01])  # two equally good copies
+    both = np.ones(6, dtype=np.bool_)
+    first = np.array([1, 1, 1, 0, 0, 0], dtype=np.bool_)
+    n_both = search_frame(cloud, both, order, ptr, idx, kinds, tuples, lo, hi, w, 2, 1.0, 100, 10**6)[0]
+    n_first, sol, *_ = search_frame(cloud, first, order, ptr, idx, kinds, tuples, lo, hi, w, 2, 1.0, 100, 10**6)
+    assert n_both > n_first == 1
+    assert sol[0].tolist() == [0, 1, 2]
+
+
+def test_node_budget_bounds_a_pathological_cloud():
+    rng = np.random.RandomState(1)
+    n_markers = 6
+    pool = build_feature_pool(n_markers)
+    # Intervals that accept everything: the search space is the full 500^6.
+    kinds, tuples = pool.kinds[:5].copy(), pool.tuples[:5].copy()
+    lo, hi, w = np.full(5, -np.inf), np.full(5, np.inf), np.ones(5)
+    order = np.arange(n_markers, dtype=np.int64)
+    ptr, idx = closing_schedule(order, tuples)
+    cloud = rng.uniform(-1000, 1000, size=(500, 3))
+    n_sol, _, _, nodes, status = search_frame(
+        cloud, np.ones(500, np.bool_), order, ptr, idx, kinds, tuples, lo, hi, w, 2, 1.0, 2, 50_000
+    )
+    assert status == SEARCH_BUDGET_EXCEEDED
+    assert nodes == 50_001
+
+
+def test_batch_equals_frame_by_frame_and_handles_empty_frames():
+    rng = np.random.RandomState(2)
+    template = rng.normal(scale=100.0, size=(3, 3))
+    kinds, tuples, lo, hi, w, order, ptr, idx = _random_solver(rng, 3, 10, template, 3.0)
+    frames = [template + rng.normal(scale=1.0, size=(3, 3)), np.empty((0, 3)), template[:2].copy(),
+              np.vstack([template, rng.normal(scale=100, size=(4, 3))])]
+    sizes = [len(f) for f in frames]
+    offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+    points = np.vstack(frames)
+    mask = np.ones(len(points), np.bool_)
+    n_sol, sol, scores, nodes, status = search_batch(
+        points, offsets, mask, order, ptr, idx, kinds, tuples, lo, hi, w, 2, 1.0, 3, 10**6
+    )
+    for i, frame in enumerate(frames):
+        one = search_frame(frame, np.ones(len(frame), np.bool_), order, ptr, idx, kinds, tuples, lo, hi, w, 2, 1.0, 3, 10**6)
+        assert n_sol[i] == one[0]
+        np.testing.assert_array_equal(sol[i], one[1])
+        assert nodes[i] == one[3]
+    assert n_sol[1] == 0 and n_sol[2] == 0 and nodes[1] == 0
