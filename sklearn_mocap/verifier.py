@@ -21,7 +21,7 @@ import pandas as pd
 from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
 from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import Interval, StrOptions
-from sklearn.utils.multiclass import check_classification_targets
+from sklearn.utils.multiclass import check_classification_targets, type_of_target
 from sklearn.utils.validation import _check_sample_weight, check_is_fitted, validate_data
 
 from ._kernels.boosting import (
@@ -56,8 +56,8 @@ def _as_marker_points(X: np.ndarray) -> np.ndarray:
     """Reshape a verifier table to ``(n_rows, n_markers, 3)`` and check its NaN pattern."""
     if X.shape[1] % 3 != 0:
         raise ValueError(
-            f"X must have 3 columns per marker (x, y, z in model order); got {X.shape[1]} "
-            "columns, which is not a multiple of 3."
+            "X must have 3 columns per marker (x, y, z in model order); got "
+            f"n_features={X.shape[1]} columns, which is not a multiple of 3."
         )
     points = np.ascontiguousarray(X.reshape(X.shape[0], -1, 3), dtype=np.float64)
     nan = np.isnan(points)
@@ -312,8 +312,11 @@ class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
             ``1`` (the greater class) for a correct labeling, ``0`` otherwise.
         sample_weight : array-like of shape (n_labelings,), default=None
             Severity of each wrong labeling (how many markers it permutes);
-            it is what a rejecting weak classifier gains. Ignored for the
-            correct labelings. ``None`` gives every negative severity 1.
+            it is what a rejecting weak classifier gains. For the correct
+            labelings only zero or not matters (min / max intervals do not
+            depend on how often a value occurs). ``None`` gives every
+            negative severity 1. Rows of weight zero are left out, as in
+            scikit-learn's other estimators.
         groups : array-like of shape (n_labelings,), default=None
             The person of every row. With three or more people among the
             correct labelings, features that do not carry over from some
@@ -329,19 +332,38 @@ class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
         """Validate a table and build the pool, intervals and rejection matrix of a fit."""
         X, y = validate_data(self, X, y, ensure_all_finite="allow-nan", dtype=np.float64)
         check_classification_targets(y)
+        y_type = type_of_target(y, input_name="y")
+        if y_type != "binary":
+            raise ValueError(
+                "Only binary classification is supported: y holds correct labelings (1) and "
+                f"wrong ones (0). The type of the target is {y_type}."
+            )
+        if groups is not None:
+            groups = np.asarray(groups)
+            if groups.shape != (len(y),):
+                raise ValueError(f"groups has shape {groups.shape} but X has {len(y)} rows.")
+        severity = _check_sample_weight(sample_weight, X, dtype=np.float64)
+        if np.any(severity < 0):
+            raise ValueError("sample_weight (the severity of a wrong labeling) must be non-negative.")
+        if not np.any(severity > 0):
+            raise ValueError("sample_weight is zero for every row: there is nothing to fit.")
+        # scikit-learn's convention: a row of weight zero is as if it were not there.
+        kept = severity > 0
+        if not kept.all():
+            X, y, severity = X[kept], y[kept], severity[kept]
+            groups = None if groups is None else groups[kept]
         self.classes_ = np.unique(y)
         if self.classes_.size != 2:
             raise ValueError(
                 "The verifier is a binary classifier: y needs correct labelings (1) and "
-                f"wrong ones (0); got {self.classes_.size} class(es): {self.classes_.tolist()}."
+                f"wrong ones (0); got {self.classes_.size} class(es): {self.classes_.tolist()}"
+                + ("" if kept.all() else " among the rows of non-zero sample_weight")
+                + "."
             )
         points = _as_marker_points(X)
         model = _resolve_model(self.markers, self.vertical_axis, points.shape[1])
         self.marker_names_ = model.names
         self.vertical_axis_ = model.axis
-        severity = _check_sample_weight(sample_weight, X, dtype=np.float64)
-        if np.any(severity < 0):
-            raise ValueError("sample_weight (the severity of a wrong labeling) must be non-negative.")
 
         pool = build_feature_pool(model.n_markers, self._kind_codes())
         if pool.n_features == 0:
@@ -354,9 +376,7 @@ class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
         negatives = np.ascontiguousarray(points[~is_positive])
         if np.isnan(positives).all():
             raise ValueError("Every correct labeling in X is all NaN: no marker to learn from.")
-        positive_groups = None if groups is None else np.asarray(groups)[is_positive]
-        if groups is not None and len(groups) != len(y):
-            raise ValueError(f"groups has {len(groups)} entries but X has {len(y)} rows.")
+        positive_groups = None if groups is None else groups[is_positive]
         with numba_threads(self.n_jobs):
             lower, upper = self._intervals(positives, pool, self.vertical_axis_)
             self._warn_if_degenerate(pool, lower, upper)

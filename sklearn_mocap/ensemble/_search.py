@@ -97,14 +97,14 @@ class PartialSolverEnsembleSearch(BaseEstimator):
     n_negatives : int, default=4
         Permuted labelings per training frame (see
         :func:`~sklearn_mocap.verifier.make_verifier_table`).
-    n_mining_rounds, n_mining_frames : int, default=3, 500
+    n_mining_rounds, n_mining_frames : int, default=3, 300
         Hard-negative mining of every candidate's verifier on training
         frames with 0 to ``n_occlusions`` markers removed (see
         :class:`~sklearn_mocap.solver.PartialSolver`).
     min_answers : int, default=20
         A candidate that answers fewer validation frames has undefined hit
         rates and is not trusted.
-    max_validation_frames : int, default=3000
+    max_validation_frames : int, default=2000
         Validation frames drawn from the held-out people.
     node_budget : int, default=20_000
         Search nodes per frame for every solver.
@@ -140,9 +140,11 @@ class PartialSolverEnsembleSearch(BaseEstimator):
     Examples
     --------
     >>> from sklearn_mocap.datasets import make_synthetic_gait
-    >>> from sklearn_mocap.ensemble import PartialSolverEnsembleSearch
-    >>> data = make_synthetic_gait(n_people=4, n_frames_per_person=150, random_state=0)
-    >>> search = PartialSolverEnsembleSearch(target_hit_rate=0.99, max_solver_size=4, random_state=0)
+    >>> from sklearn_mocap.ensemble import GreedyBottomUp, PartialSolverEnsembleSearch
+    >>> data = make_synthetic_gait(n_people=4, n_frames_per_person=100, random_state=0)
+    >>> search = PartialSolverEnsembleSearch(
+    ...     strategy=GreedyBottomUp(max_candidates=10), target_hit_rate=0.9, max_solver_size=4,
+    ...     n_mining_rounds=1, n_mining_frames=100, max_validation_frames=200, random_state=0)
     >>> search = search.fit(data.marker_arrays, groups=data.groups)
     >>> labels = search.predict(data.frames[:3])
     >>> len(labels), labels[0].shape == (15,)
@@ -182,9 +184,9 @@ class PartialSolverEnsembleSearch(BaseEstimator):
         vertical_axis=None,
         n_negatives=4,
         n_mining_rounds=3,
-        n_mining_frames=500,
+        n_mining_frames=300,
         min_answers=20,
-        max_validation_frames=3000,
+        max_validation_frames=2000,
         node_budget=20_000,
         min_score=1.0,
         random_state=None,
