@@ -19,51 +19,77 @@ from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import HasMethods, Interval
 from sklearn.utils.validation import check_is_fitted
 
-from ._kernels.search import SEARCH_BUDGET_EXCEEDED, search_batch
+from ._kernels.search import (
+    SEARCH_BUDGET_EXCEEDED,
+    count_partial_solutions,
+    profile_checks,
+    search_batch,
+)
 from .frames import check_frames, check_labels, frames_to_csr
 from .markers import MarkerModel, get_marker_model
 from .utils import numba_threads
 
-__all__ = ["PartialSolver", "SearchResult", "fit_marker_order", "closing_schedule"]
+__all__ = ["PartialSolver", "SearchResult", "closing_schedule", "fit_marker_order", "fit_search_order"]
 
 
-def closing_schedule(order, feature_markers):
-    """Which selected features close at each depth of the search.
+def closing_schedule(order, feature_markers, priority=None):
+    """Which selected features close at each depth of the search, and in which order they are checked.
 
     A feature closes at the depth where the last of its markers is assigned.
+    ``order`` may be a prefix of a search order (the markers assigned at the
+    first depths): features with a marker outside it never close and are
+    left out.
 
     Parameters
     ----------
-    order : array-like of shape (n_markers,)
+    order : array-like of shape (n_depths,)
         Solver-local marker assigned at each depth.
     feature_markers : ndarray of shape (n_features, 4)
         Solver-local marker indices of each feature, ``-1`` in unused slots.
+    priority : array-like of shape (n_features,), optional
+        Within a depth, features are checked by decreasing priority (ties
+        and ``None``: in feature order). The search prunes at the first
+        fatal rejection, so checks that reject most per unit of cost should
+        come first; the order never changes which labelings are accepted.
 
     Returns
     -------
-    close_ptr : ndarray of shape (n_markers + 1,)
-    close_idx : ndarray of shape (n_features,)
-        ``close_idx[close_ptr[d]:close_ptr[d + 1]]`` close at depth ``d``.
+    close_ptr : ndarray of shape (n_depths + 1,)
+    close_idx : ndarray of shape (n_closing,)
+        ``close_idx[close_ptr[d]:close_ptr[d + 1]]`` close at depth ``d``;
+        ``n_closing`` is ``n_features`` for a complete order.
 
     Examples
     --------
     >>> import numpy as np
     >>> from sklearn_mocap.solver import closing_schedule
-    >>> tuples = np.array([[0, 1, -1, -1], [2, 0, 1, -1]])
+    >>> tuples = np.array([[0, 1, -1, -1], [2, 0, 1, -1], [0, 1, 2, -1]])
     >>> ptr, idx = closing_schedule([1, 0, 2], tuples)
     >>> ptr.tolist(), idx.tolist()
-    ([0, 0, 1, 2], [0, 1])
+    ([0, 0, 1, 3], [0, 1, 2])
+    >>> closing_schedule([1, 0, 2], tuples, priority=[0, 1, 2])[1].tolist()
+    [0, 2, 1]
+    >>> [a.tolist() for a in closing_schedule([1, 0], tuples)]
+    [[0, 0, 1], [0]]
     """
-    order = np.asarray(order, dtype=np.int64)
-    depth_of = np.empty(order.size, dtype=np.int64)
-    depth_of[order] = np.arange(order.size)
+    order = np.asarray(order, dtype=np.int64).reshape(-1)
     tuples = np.asarray(feature_markers, dtype=np.int64).reshape(-1, 4)
-    closes_at = np.array(
-        [depth_of[t[t >= 0]].max() for t in tuples], dtype=np.int64
-    ).reshape(-1)
-    idx = np.argsort(closes_at, kind="stable").astype(np.int64)
+    n_markers = max(int(order.max(initial=-1)), int(tuples.max(initial=-1))) + 1
+    depth_of = np.full(n_markers, -1, dtype=np.int64)
+    depth_of[order] = np.arange(order.size)
+    if tuples.shape[0]:
+        slot_depth = np.where(tuples >= 0, depth_of[np.maximum(tuples, 0)], -2)
+        # A used slot whose marker is not in the order (depth -1) keeps the feature open.
+        closes_at = np.where((slot_depth == -1).any(axis=1), -1, slot_depth.max(axis=1))
+    else:
+        closes_at = np.empty(0, dtype=np.int64)
+    closing = np.flatnonzero(closes_at >= 0)
+    rank = np.zeros(tuples.shape[0]) if priority is None else -np.asarray(priority, dtype=np.float64).reshape(-1)
+    if rank.shape[0] != tuples.shape[0]:
+        raise ValueError(f"priority needs one value per feature ({tuples.shape[0]}); got {rank.shape[0]}.")
+    idx = closing[np.lexsort((closing, rank[closing], closes_at[closing]))].astype(np.int64)
     ptr = np.zeros(order.size + 1, dtype=np.int64)
-    np.cumsum(np.bincount(closes_at, minlength=order.size), out=ptr[1:])
+    np.cumsum(np.bincount(closes_at[closing], minlength=order.size), out=ptr[1:])
     return ptr, idx
 
 
@@ -113,6 +139,123 @@ def fit_marker_order(n_markers, feature_markers, feature_weights):
             if not closed[f] and placed[members[f]].all():
                 closed[f] = True
     return np.array(order, dtype=np.int64)
+
+
+#: Training frames the search order and the order of checks are measured on.
+_ORDER_FRAMES = 200
+
+#: Rough cost of one check of each kind in the search kernel (kind code ->
+#: relative time): distances, ratios and elevations read the per-frame
+#: distance table, angles and chirality terms compute from coordinates.
+_CHECK_COST = np.array([1.0, 1.0, 1.5, 4.0, 3.0, 1.5, 5.0])
+
+
+def _frame_sample(points, offsets, n_frames):
+    """Up to ``n_frames`` frames of a CSR batch, evenly spread over it (mining frames come sorted by person)."""
+    total = len(offsets) - 1
+    if total <= n_frames:
+        return points, offsets
+    pick = np.unique(np.linspace(0, total - 1, n_frames).astype(np.int64))
+    sizes = offsets[pick + 1] - offsets[pick]
+    rows = np.concatenate([np.arange(offsets[i], offsets[i + 1]) for i in pick])
+    sub_offsets = np.zeros(pick.size + 1, dtype=np.int64)
+    np.cumsum(sizes, out=sub_offsets[1:])
+    return np.ascontiguousarray(points[rows]), sub_offsets
+
+
+def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20_000, n_jobs=None):
+    """Search order and order of checks measured on training clouds.
+
+    The work of the depth-first search is the number of partial labelings
+    that survive the first depths, times the points tried at the next one.
+    Greedily, the marker order starts with the pair of markers whose checks
+    leave the fewest accepted pairs of points in the clouds, then adds the
+    marker that leaves the fewest partial labelings (ties: the weight order
+    of :func:`fit_marker_order`). Within a depth, the checks are then sorted
+    by the share of candidates each rejects on its own, per unit of cost (a
+    distance reads a table, a signed volume computes a determinant), so the
+    first check usually prunes. Neither choice changes which labelings are
+    accepted, only how fast.
+
+    Parameters
+    ----------
+    verifier : GeometricAdaBoostVerifier
+        Fitted verifier of the solver's markers.
+    points : ndarray of shape (n_points, 3)
+    offsets : ndarray of shape (n_frames + 1,)
+        CSR clouds to measure on (e.g. training frames, simulated as the
+        solver will meet them).
+    min_score : float, default=1.0
+        The solver's ``min_score``.
+    node_budget : int, default=20_000
+        Per frame and measurement; a frame over it counts as that many
+        survivors.
+    n_jobs : int or None, default=None
+        Threads for the measurements; the result does not depend on it.
+
+    Returns
+    -------
+    order : ndarray of shape (n_markers,)
+    close_ptr, close_idx : ndarray
+        The closing schedule of ``order`` (see :func:`closing_schedule`).
+
+    Examples
+    --------
+    >>> from sklearn_mocap.datasets import make_synthetic_gait
+    >>> from sklearn_mocap.frames import frames_to_csr
+    >>> from sklearn_mocap.solver import PartialSolver, fit_search_order
+    >>> data = make_synthetic_gait(n_people=3, n_frames_per_person=100, random_state=0)
+    >>> solver = PartialSolver(subset=["LASI", "RASI", "SACR", "LTHI"], n_mining_rounds=0, random_state=0)
+    >>> solver = solver.fit(data.marker_arrays)
+    >>> order, ptr, idx = fit_search_order(solver.verifier_, *frames_to_csr(data.frames[:50]))
+    >>> sorted(order.tolist()), int(ptr[-1]) == len(solver.verifier_.feature_kinds_)
+    ([0, 1, 2, 3], True)
+    """
+    v = verifier
+    kinds, tuples = v.feature_kinds_, v.feature_markers_
+    lower, upper, weights, axis = v.feature_lower_, v.feature_upper_, v.feature_weights_, v.vertical_axis_
+    n_markers = len(v.marker_names_)
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    offsets = np.ascontiguousarray(offsets, dtype=np.int64)
+    fallback = fit_marker_order(n_markers, tuples, weights)
+    if n_markers < 3 or kinds.size == 0 or len(offsets) < 2:
+        order = fallback
+    else:
+        rank = np.empty(n_markers, dtype=np.int64)
+        rank[fallback] = np.arange(n_markers)
+
+        def survivors(prefix):
+            prefix = np.asarray(prefix, dtype=np.int64)
+            ptr, idx = closing_schedule(prefix, tuples)
+            with numba_threads(n_jobs):
+                n_sol, _, status = count_partial_solutions(
+                    points, offsets, n_markers, prefix, ptr, idx, kinds, tuples, lower, upper, weights,
+                    axis, float(min_score), int(node_budget),
+                )
+            return float(n_sol.mean() + status.mean() * node_budget)
+
+        # The first pair decides the most: every later depth multiplies its survivors.
+        pairs = [(a, b) for a in range(n_markers) for b in range(a + 1, n_markers)]
+        scored = [(survivors([a, b]), rank[a] + rank[b], a, b) for a, b in pairs]
+        _, _, a, b = min(scored)
+        order = [a, b] if rank[a] < rank[b] else [b, a]
+        while len(order) < n_markers:
+            rest = [m for m in range(n_markers) if m not in order]
+            order.append(min((survivors(order + [m]), rank[m], m) for m in rest)[2])
+        order = np.asarray(order, dtype=np.int64)
+    close_ptr, close_idx = closing_schedule(order, tuples)
+    if kinds.size == 0 or len(offsets) < 2:
+        return order, close_ptr, close_idx
+    with numba_threads(1):  # serial kernel: counts without locks
+        evaluated, rejections = profile_checks(
+            points, offsets, order, close_ptr, close_idx, kinds, tuples, lower, upper, weights, axis,
+            float(min_score), int(node_budget),
+        )
+    rate = rejections / np.maximum(evaluated, 1)
+    # Never reached on the sample: keep them after the measured ones, heaviest first.
+    priority = np.where(evaluated > 0, rate / _CHECK_COST[kinds], -1.0 + weights / (1.0 + weights.max()))
+    close_ptr, close_idx = closing_schedule(order, tuples, priority)
+    return order, close_ptr, close_idx
 
 
 @dataclass
@@ -339,9 +482,10 @@ class PartialSolver(BaseEstimator):
         """Hard-negative mining: add the wrong labelings the search accepts, select again."""
         points, offsets, truth = mining
         mask = np.ones(len(points), dtype=np.bool_)
+        sample = _frame_sample(points, offsets, _ORDER_FRAMES)
         self.n_mined_negatives_ = 0
         for _ in range(self.n_mining_rounds):
-            self._set_schedule()
+            self._set_schedule(sample)
             result = self._search_csr(points, offsets, mask, max_solutions=_MINED_PER_FRAME)
             stored = np.arange(_MINED_PER_FRAME)[None, :] < np.minimum(result.n_solutions, _MINED_PER_FRAME)[:, None]
             chosen = result.solutions + offsets[:-1, None, None]
@@ -353,12 +497,14 @@ class PartialSolver(BaseEstimator):
             problem = problem.with_negatives(rows, wrong[bad].sum(axis=1), self.verifier_.vertical_axis_)
             self.verifier_._solve(problem)
             self.n_mined_negatives_ += int(bad.sum())
-        self._set_schedule()
+        self._set_schedule(sample)
 
-    def _set_schedule(self):
-        v = self.verifier_
-        self.order_ = fit_marker_order(len(self.subset_), v.feature_markers_, v.feature_weights_)
-        self.close_ptr_, self.close_idx_ = closing_schedule(self.order_, v.feature_markers_)
+    def _set_schedule(self, sample):
+        """Order the search for the current verifier, measured on ``sample`` (CSR training clouds)."""
+        self.order_, self.close_ptr_, self.close_idx_ = fit_search_order(
+            self.verifier_, *sample, min_score=self.min_score,
+            node_budget=min(int(self.node_budget), 20_000), n_jobs=self.n_jobs,
+        )
 
     def _fit_from_evidence(self, evidence, template, seed, mining):
         """Fit from the work shared by an ensemble search (no feature recomputation).

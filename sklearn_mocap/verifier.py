@@ -345,7 +345,7 @@ class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
         severity = _check_sample_weight(sample_weight, X, dtype=np.float64)
         if np.any(severity < 0):
             raise ValueError("sample_weight (the severity of a wrong labeling) must be non-negative.")
-        if not np.any(severity > 0):
+        if not np.any(severity > 0):  # scikit-learn < 1.9 does not check it
             raise ValueError("sample_weight is zero for every row: there is nothing to fit.")
         # scikit-learn's convention: a row of weight zero is as if it were not there.
         kept = severity > 0

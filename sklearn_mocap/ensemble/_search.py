@@ -25,6 +25,9 @@ from ._strategies import STRATEGIES, BaseSearchStrategy, CandidateResult
 
 __all__ = ["PartialSolverEnsembleSearch"]
 
+#: Interval tolerance of the default verifier template (see the class docstring).
+_DEFAULT_TOLERANCE = 0.3
+
 
 def _subset_seed(base_seed: int, subset) -> int:
     """A seed that depends on the subset only: results do not depend on evaluation order or n_jobs."""
@@ -75,7 +78,11 @@ class PartialSolverEnsembleSearch(BaseEstimator):
     ----------
     verifier : GeometricAdaBoostVerifier or None, default=None
         Template cloned for every candidate subset (its ``markers`` and
-        ``random_state`` are set per subset). ``None`` uses the default.
+        ``random_state`` are set per subset). ``None`` uses
+        ``GeometricAdaBoostVerifier(tolerance=0.3)``: small solvers need
+        tighter intervals than the full model's verifier (measured on the
+        gait-mcgill people: a 5-marker leg solver reaches a 0.93-0.97 hit
+        rate at tolerance 0.3 and 0.91 at 0.6, and answers more often).
     strategy : {'greedy-bottom-up', 'greedy-top-down', 'genetic'} or BaseSearchStrategy, default='greedy-bottom-up'
         How candidate subsets are proposed (Algorithm 1, Algorithm 2 or the
         genetic algorithm), or a strategy object of your own.
@@ -263,7 +270,7 @@ class PartialSolverEnsembleSearch(BaseEstimator):
         fit_idx, val_idx = self._split(arrays, groups, split_seed)
         tic = time.perf_counter()
 
-        template = GeometricAdaBoostVerifier() if self.verifier is None else self.verifier
+        template = GeometricAdaBoostVerifier(tolerance=_DEFAULT_TOLERANCE) if self.verifier is None else self.verifier
         template = clone(template).set_params(markers=model)
         table, target, _, details = make_verifier_table(
             arrays[fit_idx], n_negatives=self.n_negatives, mirror=model.mirror, random_state=table_seed, return_details=True
