@@ -49,6 +49,7 @@ from sklearn.model_selection import GroupKFold, LeaveOneGroupOut
 
 import sklearn_mocap
 from sklearn_mocap.datasets import gait_mcgill_path, load_gait
+from sklearn_mocap.features import FeaturePool
 from sklearn_mocap.markers import HELEN_HAYES
 from sklearn_mocap.simulation import mirror_swap, permute_labels
 from sklearn_mocap.verifier import GeometricAdaBoostVerifier, make_verifier_table
@@ -120,6 +121,20 @@ def evaluate(verifier, arr, rng, n_random, names):
     }
 
 
+def rejected_frames(verifier, frames, frame_index, limit=5):
+    """Correct labelings the verifier rejects: frame index and the weak classifiers that reject."""
+    rejected = np.flatnonzero(verifier.predict(frames.reshape(len(frames), -1)) == 0)
+    if rejected.size == 0:
+        return ""
+    pool = FeaturePool(verifier.feature_kinds_, verifier.feature_markers_, n_markers=frames.shape[1])
+    values = pool.evaluate(frames[rejected[:limit]], axis=verifier.vertical_axis_)
+    outside = ~((values >= verifier.feature_lower_) & (values <= verifier.feature_upper_))
+    names = (verifier.features_["kind"] + " " + verifier.features_["markers"]).to_numpy()
+    listed = [f"{frame_index[r]}: {', '.join(names[o])}" for r, o in zip(rejected, outside)]
+    more = f" (+{rejected.size - limit} more)" if rejected.size > limit else ""
+    return "; ".join(listed) + more
+
+
 def run_split(data, complete, train_people, test_people, args, scheme, fold):
     arr, groups, trials = data.marker_arrays, data.groups, data.trials
     train = np.isin(groups, train_people) & (trials != BAD_TRIAL)
@@ -134,6 +149,10 @@ def run_split(data, complete, train_people, test_people, args, scheme, fold):
         verifier.fit(X, y, w, groups=row_groups)
     fit_time = time.perf_counter() - start
     fit_warning = "; ".join(str(c.message).split(":")[0] for c in caught)
+    # Where the training negatives the ensemble still accepts come from.
+    negatives = X[y == 0]
+    still = verifier.predict(negatives) == 1
+    complete_rows = ~np.isnan(negatives).any(axis=1)
     common = {
         "scheme": scheme,
         "fold": fold,
@@ -141,6 +160,8 @@ def run_split(data, complete, train_people, test_people, args, scheme, fold):
         "train_rows": len(y),
         "n_selected": int(verifier.feature_kinds_.size),
         "train_false_acceptance": verifier.distinguishable_false_acceptance_,
+        "train_FA_complete_rows": float(still[complete_rows].mean()),
+        "train_FA_partial_rows": float(still[~complete_rows].mean()),
         "fit_time_s": fit_time,
         "fit_warning": fit_warning,
     }
@@ -155,13 +176,17 @@ def run_split(data, complete, train_people, test_people, args, scheme, fold):
             if len(frames) == 0:
                 continue
             rows.append({**common, "held_out": label, "person": person,
-                         **evaluate(verifier, frames, rng, args.n_random, HELEN_HAYES.names)})
+                         **evaluate(verifier, frames, rng, args.n_random, HELEN_HAYES.names),
+                         "incomplete_frames": int(np.count_nonzero(mask & ~complete)),
+                         "rejected_frames": rejected_frames(verifier, frames, data.frame_index[mask & complete])})
     return rows, verifier
 
 
 def rates(df: pd.DataFrame) -> pd.DataFrame:
     out = pd.DataFrame({"held_out": df["held_out"]}) if "held_out" in df else pd.DataFrame(index=df.index)
     out["frames"] = df["n_frames"]
+    if "incomplete_frames" in df:
+        out["with gaps (not scored)"] = df["incomplete_frames"]
     out["TPR"] = df["tpr_accepted"] / df["n_frames"]
     out["swap"] = df["swap_accepted"] / df["swap_total"]
     out["mirror"] = df["mirror_accepted"] / df["n_frames"]
@@ -177,9 +202,9 @@ def pooled(df: pd.DataFrame, label: str) -> dict:
         "set": label,
         "frames": int(s.n_frames),
         "TPR": s.tpr_accepted / s.n_frames,
-        "min person TPR": r["TPR"].min(),
+        "lowest row TPR": r["TPR"].min(),
         "swap": s.swap_accepted / s.swap_total,
-        "max person swap": r["swap"].max(),
+        "highest row swap": r["swap"].max(),
         "mirror": s.mirror_accepted / s.n_frames,
         "random": s.random_accepted / s.random_total,
     }
@@ -226,8 +251,15 @@ def markdown(results: pd.DataFrame, summaries: dict, meta: dict) -> str:
         "(`permute_labels(..., 'random')`). "
         f"Bar of the issue: TPR >= {pct(TPR_BAR, 1)}, every acceptance <= {pct(ACCEPTANCE_BAR, 1)}.",
         "",
+        "Per split: `n_selected` weak classifiers; `train_FA` = "
+        "`distinguishable_false_acceptance_`, the share of the training negatives the ensemble "
+        "still accepts, split into complete rows (15 markers) and the partial-substitution rows "
+        "(2-14 markers, the states a tree search passes through); when it stays above "
+        "`target_false_acceptance` the fit warns (`fit_warning`). Fit time is wall clock on a "
+        "machine shared with other work.",
+        "",
     ]
-    fmt = {"TPR": pct, "min person TPR": pct, "swap": lambda x: pct(x, 3), "max person swap": lambda x: pct(x, 3),
+    fmt = {"TPR": pct, "lowest row TPR": pct, "swap": lambda x: pct(x, 3), "highest row swap": lambda x: pct(x, 3),
            "mirror": lambda x: pct(x, 3), "random": lambda x: pct(x, 3)}
     for scheme, summary in summaries.items():
         part = results[results.scheme == scheme]
@@ -237,14 +269,19 @@ def markdown(results: pd.DataFrame, summaries: dict, meta: dict) -> str:
         per_fold = part.groupby("fold").agg(
             train_people=("train_people", "first"), held_out=("person", lambda p: ", ".join(sorted(set(p)))),
             n_selected=("n_selected", "first"), fit_time_s=("fit_time_s", "first"),
-            train_FA=("train_false_acceptance", "first"), fit_warning=("fit_warning", "first"),
+            train_FA=("train_false_acceptance", "first"),
+            train_FA_complete=("train_FA_complete_rows", "first"),
+            train_FA_partial=("train_FA_partial_rows", "first"),
+            fit_warning=("fit_warning", "first"),
         ).reset_index()
         per_fold["fit_time_s"] = per_fold["fit_time_s"].map(lambda t: f"{t:.1f}")
-        per_fold["train_FA"] = per_fold["train_FA"].map(lambda t: pct(t, 2))
+        for col in ("train_FA", "train_FA_complete", "train_FA_partial"):
+            per_fold[col] = per_fold[col].map(lambda t: pct(t, 3))
         lines.append(_table(per_fold, {}))
         lines += ["", "### Per held-out person", ""]
         table = pd.concat([part[["fold"]], rates(part)], axis=1)
         table["swap pairs accepted (pair:count, top 3)"] = part["swap_pairs_accepted"].replace("", "-")
+        table["rejected correct frames (frame: rejecting features)"] = part["rejected_frames"].replace("", "-")
         lines.append(_table(table, fmt))
         lines.append("")
     return "\n".join(lines) + "\n"

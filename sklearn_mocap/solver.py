@@ -19,9 +19,10 @@ from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import HasMethods, Interval
 from sklearn.utils.validation import check_is_fitted
 
+from ._kernels.geometry import DISTANCE, SIMILARITY_RATIO
 from ._kernels.search import (
     SEARCH_BUDGET_EXCEEDED,
-    count_partial_solutions,
+    extend_partial_labelings,
     profile_checks,
     search_batch,
 )
@@ -144,6 +145,12 @@ def fit_marker_order(n_markers, feature_markers, feature_weights):
 #: Training frames the search order and the order of checks are measured on.
 _ORDER_FRAMES = 200
 
+#: Partial labelings (over all sample frames) past which the order is no longer measured.
+_MAX_ORDER_LABELINGS = 2_000_000
+
+#: An anchor must reject at least this share of a depth's candidates to pay for its sorted rows.
+_MIN_ANCHOR_REJECTION = 0.5
+
 #: Rough cost of one check of each kind in the search kernel (kind code ->
 #: relative time): distances, ratios and elevations read the per-frame
 #: distance table, angles and chirality terms compute from coordinates.
@@ -163,7 +170,7 @@ def _frame_sample(points, offsets, n_frames):
     return np.ascontiguousarray(points[rows]), sub_offsets
 
 
-def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20_000, n_jobs=None):
+def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20_000):
     """Search order and order of checks measured on training clouds.
 
     The work of the depth-first search is the number of partial labelings
@@ -188,16 +195,19 @@ def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20
     min_score : float, default=1.0
         The solver's ``min_score``.
     node_budget : int, default=20_000
-        Per frame and measurement; a frame over it counts as that many
-        survivors.
-    n_jobs : int or None, default=None
-        Threads for the measurements; the result does not depend on it.
+        Per frame, for the measurement of the checks.
 
     Returns
     -------
     order : ndarray of shape (n_markers,)
     close_ptr, close_idx : ndarray
         The closing schedule of ``order`` (see :func:`closing_schedule`).
+    anchors : ndarray of shape (n_markers,)
+        Per depth, the distance or similarity ratio whose interval bounds
+        the candidate points (see "Candidate windows" in
+        :mod:`sklearn_mocap._kernels.search`), ``-1`` for none: the
+        closing feature of that kind rejecting most candidates, when it
+        rejects at least half of them.
 
     Examples
     --------
@@ -207,7 +217,7 @@ def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20
     >>> data = make_synthetic_gait(n_people=3, n_frames_per_person=100, random_state=0)
     >>> solver = PartialSolver(subset=["LASI", "RASI", "SACR", "LTHI"], n_mining_rounds=0, random_state=0)
     >>> solver = solver.fit(data.marker_arrays)
-    >>> order, ptr, idx = fit_search_order(solver.verifier_, *frames_to_csr(data.frames[:50]))
+    >>> order, ptr, idx, anchors = fit_search_order(solver.verifier_, *frames_to_csr(data.frames[:50]))
     >>> sorted(order.tolist()), int(ptr[-1]) == len(solver.verifier_.feature_kinds_)
     ([0, 1, 2, 3], True)
     """
@@ -218,44 +228,80 @@ def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20
     points = np.ascontiguousarray(points, dtype=np.float64)
     offsets = np.ascontiguousarray(offsets, dtype=np.int64)
     fallback = fit_marker_order(n_markers, tuples, weights)
-    if n_markers < 3 or kinds.size == 0 or len(offsets) < 2:
+    n_frames = len(offsets) - 1
+    if n_markers < 3 or kinds.size == 0 or n_frames < 1 or len(points) == 0:
         order = fallback
     else:
         rank = np.empty(n_markers, dtype=np.int64)
         rank[fallback] = np.arange(n_markers)
+        total = float(weights.sum())
+        allowed = (1.0 - float(min_score)) * total + 1e-9 * total
+        members = [set(t[t >= 0].tolist()) for t in tuples]
 
-        def survivors(prefix):
-            prefix = np.asarray(prefix, dtype=np.int64)
-            ptr, idx = closing_schedule(prefix, tuples)
-            with numba_threads(n_jobs):
-                n_sol, _, status = count_partial_solutions(
-                    points, offsets, n_markers, prefix, ptr, idx, kinds, tuples, lower, upper, weights,
-                    axis, float(min_score), int(node_budget),
-                )
-            return float(n_sol.mean() + status.mean() * node_budget)
+        def extend(labelings, placed, m, materialize):
+            # The checks that close when m joins the markers placed.
+            features = np.array(
+                [f for f, mem in enumerate(members) if m in mem and mem <= placed | {m}], dtype=np.int64
+            )
+            return extend_partial_labelings(
+                points, offsets, *labelings, m, features, kinds, tuples, lower, upper, weights, axis,
+                allowed, materialize,
+            )
+
+        sizes = np.diff(offsets)
+        single_frame = np.repeat(np.arange(n_frames, dtype=np.int64), sizes)
+        single_point = np.arange(len(points), dtype=np.int64) - offsets[single_frame]
+
+        def singles(a):
+            partial = np.full((len(points), n_markers), -1, dtype=np.int64)
+            partial[:, a] = single_point
+            return single_frame, partial, np.zeros(len(points))
 
         # The first pair decides the most: every later depth multiplies its survivors.
-        pairs = [(a, b) for a in range(n_markers) for b in range(a + 1, n_markers)]
-        scored = [(survivors([a, b]), rank[a] + rank[b], a, b) for a, b in pairs]
-        _, _, a, b = min(scored)
+        best = None
+        for a in range(n_markers):
+            start_a = singles(a)
+            for b in range(a + 1, n_markers):
+                key = (int(extend(start_a, {a}, b, False)[0].sum()), rank[a] + rank[b], a, b)
+                best = key if best is None or key < best else best
+        a, b = best[2], best[3]
         order = [a, b] if rank[a] < rank[b] else [b, a]
+        labelings = extend(singles(order[0]), {order[0]}, order[1], True)[1:]
         while len(order) < n_markers:
-            rest = [m for m in range(n_markers) if m not in order]
-            order.append(min((survivors(order + [m]), rank[m], m) for m in rest)[2])
+            placed = set(order)
+            rest = [m for m in range(n_markers) if m not in placed]
+            if len(labelings[0]) > _MAX_ORDER_LABELINGS:
+                # Too weak checks to measure on: the weight order for the rest.
+                order += sorted(rest, key=lambda m: rank[m])
+                break
+            m = min(rest, key=lambda m: (int(extend(labelings, placed, m, False)[0].sum()), rank[m], m))
+            labelings = extend(labelings, placed, m, True)[1:]
+            order.append(m)
         order = np.asarray(order, dtype=np.int64)
     close_ptr, close_idx = closing_schedule(order, tuples)
     if kinds.size == 0 or len(offsets) < 2:
-        return order, close_ptr, close_idx
-    with numba_threads(1):  # serial kernel: counts without locks
-        evaluated, rejections = profile_checks(
-            points, offsets, order, close_ptr, close_idx, kinds, tuples, lower, upper, weights, axis,
-            float(min_score), int(node_budget),
-        )
+        return order, close_ptr, close_idx, np.full(order.size, -1, dtype=np.int64)
+    evaluated, rejections = profile_checks(
+        points, offsets, order, close_ptr, close_idx, kinds, tuples, lower, upper, weights, axis,
+        float(min_score), int(node_budget),
+    )
     rate = rejections / np.maximum(evaluated, 1)
     # Never reached on the sample: keep them after the measured ones, heaviest first.
     priority = np.where(evaluated > 0, rate / _CHECK_COST[kinds], -1.0 + weights / (1.0 + weights.max()))
+    anchors = np.full(order.size, -1, dtype=np.int64)
+    for depth in range(order.size):
+        closing = close_idx[close_ptr[depth] : close_ptr[depth + 1]]
+        windowed = [
+            f for f in closing
+            if rate[f] >= _MIN_ANCHOR_REJECTION
+            and (kinds[f] == DISTANCE or (kinds[f] == SIMILARITY_RATIO and (tuples[f] == order[depth]).sum() == 1))
+        ]
+        if windowed:
+            anchors[depth] = max(windowed, key=lambda f: (rate[f], kinds[f] == DISTANCE, -f))
+            # Inside its window the anchor passes (nearly) always: check it last.
+            priority[anchors[depth]] = -2.0
     close_ptr, close_idx = closing_schedule(order, tuples, priority)
-    return order, close_ptr, close_idx
+    return order, close_ptr, close_idx, anchors
 
 
 @dataclass
@@ -304,6 +350,13 @@ def _mining_frames(marker_arrays, n_frames, n_occlusions, rng):
     points, offsets = frames_to_csr(frames)
     truth = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
     return points, offsets, truth
+
+
+def _default_verifier():
+    """The verifier used when ``verifier=None``."""
+    from .verifier import GeometricAdaBoostVerifier
+
+    return GeometricAdaBoostVerifier()
 
 
 def _check_subset(subset, model: MarkerModel) -> np.ndarray:
@@ -439,7 +492,7 @@ class PartialSolver(BaseEstimator):
         self.n_jobs = n_jobs
 
     @_fit_context(prefer_skip_nested_validation=False)
-    def fit(self, X, y=None):
+    def fit(self, X, y=None, groups=None):
         """Fit the subset's verifier on marker arrays and order the search.
 
         Parameters
@@ -448,13 +501,18 @@ class PartialSolver(BaseEstimator):
             Labeled marker arrays of the full model (NaN for absent markers).
         y : None
             Ignored.
+        groups : array-like of shape (n_frames,), default=None
+            The person of every frame. With three or more people, the
+            verifier keeps only features whose intervals carry over from
+            some people to another (see ``min_group_acceptance`` of
+            :class:`~sklearn_mocap.verifier.GeometricAdaBoostVerifier`).
 
         Returns
         -------
         self : PartialSolver
         """
         from .frames import check_marker_arrays
-        from .verifier import GeometricAdaBoostVerifier, make_verifier_table
+        from .verifier import make_verifier_table
 
         self.model_ = get_marker_model(self.markers, self.vertical_axis)
         marker_arrays = check_marker_arrays(X, self.model_.n_markers)
@@ -462,17 +520,25 @@ class PartialSolver(BaseEstimator):
         sub_model = MarkerModel(
             tuple(self.model_.names[j] for j in self.subset_), self.model_.vertical_axis, name=self.model_.name
         )
+        if groups is not None:
+            groups = np.asarray(groups)
+            if groups.shape != (marker_arrays.shape[0],):
+                raise ValueError(
+                    f"groups must hold one entry per frame ({marker_arrays.shape[0]}); got shape {groups.shape}."
+                )
         rng = check_random_state(self.random_state)
         seed_table, seed_verifier = rng.randint(np.iinfo(np.int32).max, size=2)
-        table, target, severity = make_verifier_table(
+        table, target, severity, details = make_verifier_table(
             marker_arrays[:, self.subset_],
             n_negatives=self.n_negatives,
             mirror=sub_model.mirror,
             random_state=seed_table,
+            return_details=True,
         )
-        template = GeometricAdaBoostVerifier() if self.verifier is None else self.verifier
+        template = _default_verifier() if self.verifier is None else self.verifier
         self.verifier_ = clone(template).set_params(markers=sub_model, random_state=seed_verifier)
-        problem = self.verifier_._prepare(table, target, sample_weight=severity)
+        row_groups = None if groups is None else groups[details.frame]
+        problem = self.verifier_._prepare(table, target, sample_weight=severity, groups=row_groups)
         self.verifier_._solve(problem)
         self._mine(problem, _mining_frames(marker_arrays, self.n_mining_frames, self.n_occlusions, rng))
         self.hit_rates_ = None
@@ -501,9 +567,9 @@ class PartialSolver(BaseEstimator):
 
     def _set_schedule(self, sample):
         """Order the search for the current verifier, measured on ``sample`` (CSR training clouds)."""
-        self.order_, self.close_ptr_, self.close_idx_ = fit_search_order(
+        self.order_, self.close_ptr_, self.close_idx_, self.anchors_ = fit_search_order(
             self.verifier_, *sample, min_score=self.min_score,
-            node_budget=min(int(self.node_budget), 20_000), n_jobs=self.n_jobs,
+            node_budget=min(int(self.node_budget), 20_000),
         )
 
     def _fit_from_evidence(self, evidence, template, seed, mining):
@@ -583,6 +649,7 @@ class PartialSolver(BaseEstimator):
                 float(self.min_score),
                 int(self.max_solutions if max_solutions is None else max_solutions),
                 int(self.node_budget),
+                self.anchors_,
             )
         return SearchResult(n_sol, sol, scores, nodes, status == SEARCH_BUDGET_EXCEEDED)
 

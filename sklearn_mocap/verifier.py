@@ -313,10 +313,11 @@ class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
         sample_weight : array-like of shape (n_labelings,), default=None
             Severity of each wrong labeling (how many markers it permutes);
             it is what a rejecting weak classifier gains. For the correct
-            labelings only zero or not matters (min / max intervals do not
-            depend on how often a value occurs). ``None`` gives every
-            negative severity 1. Rows of weight zero are left out, as in
-            scikit-learn's other estimators.
+            labelings only zero or not matters (intervals are unweighted).
+            ``None`` gives every negative severity 1. Rows of weight zero
+            are left out, as in scikit-learn's other estimators. The stopping
+            target counts negatives, not their weights, so a weight of ``k``
+            is not quite ``k`` copies of a row.
         groups : array-like of shape (n_labelings,), default=None
             The person of every row. With three or more people among the
             correct labelings, features that do not carry over from some
@@ -432,7 +433,10 @@ class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
         still = (accepted_after[-1] if selected.size else n_neg) - self.n_indistinguishable_negatives_
         self.distinguishable_false_acceptance_ = float(still / n_distinguishable) if n_distinguishable else 0.0
         self.features_ = self._features_table(accepted_share)
-        if selected.size == 0 and n_neg > target_accepted:
+        # Indistinguishable negatives count towards the target, so a table in
+        # which no weak classifier rejects any negative stops at once, with
+        # nothing selected and nothing "above target": say it here.
+        if selected.size == 0 and n_neg > 0 and n_distinguishable == 0:
             warnings.warn(
                 "No weak classifier rejects any wrong labeling of the training data: the "
                 "verifier accepts everything. Check that the negatives differ from the positives.",

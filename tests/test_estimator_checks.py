@@ -232,14 +232,12 @@ def test_readonly_memmap_and_fortran_input(verifier, table, tmp_path):
 def test_lists_dataframes_and_string_classes(verifier, table):
     X, y = table
     ref = clone(verifier).fit(X, y).predict(X)
-    names = np.array(["wrong", "right"])  # sorted: classes_[1] == "right" is "correct"
+    names = np.array(["bad", "good"])  # sorted: classes_[1] == "good" is "correct labeling"
     verifier.fit(pd.DataFrame(X), pd.Series(names[y]), sample_weight=pd.Series(np.ones(len(y))))
-    assert verifier.classes_.tolist() == ["right", "wrong"]
-    # "right" < "wrong": the greater class, "wrong", is now the "correct" one.
-    pred = verifier.predict(pd.DataFrame(X))
-    assert set(pred) <= {"right", "wrong"}
-    flipped = clone(verifier).fit(X.tolist(), (names[1 - y]).tolist(), sample_weight=[1.0] * len(y))
-    np.testing.assert_array_equal(flipped.predict(X.tolist()) == "wrong", ref == 1)
+    assert verifier.classes_.tolist() == ["bad", "good"]
+    np.testing.assert_array_equal(verifier.predict(pd.DataFrame(X)), names[ref])
+    as_lists = clone(verifier).fit(X.tolist(), names[y].tolist(), sample_weight=[1.0] * len(y))
+    np.testing.assert_array_equal(as_lists.predict(X.tolist()), names[ref])
 
 
 def test_y_column_vector_warns(verifier, table):

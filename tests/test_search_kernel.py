@@ -12,6 +12,17 @@ from sklearn_mocap.features import build_feature_pool
 from sklearn_mocap.solver import closing_schedule, fit_marker_order
 
 
+def _random_anchors(rng, order, ptr, idx, kinds, tuples):
+    """Per depth, a random closing distance or ratio that can window the candidates, or -1."""
+    anchors = np.full(order.size, -1, dtype=np.int64)
+    for depth in range(order.size):
+        closing = idx[ptr[depth] : ptr[depth + 1]]
+        usable = [f for f in closing if kinds[f] == 0 or (kinds[f] == 5 and (tuples[f] == order[depth]).sum() == 1)]
+        if usable and rng.rand() < 0.8:
+            anchors[depth] = rng.choice(usable)
+    return anchors
+
+
 def _random_solver(rng, n_markers, n_features, template, tolerance):
     """Features chosen at random with intervals around a template's values."""
     pool = build_feature_pool(n_markers)
@@ -31,18 +42,21 @@ def _random_solver(rng, n_markers, n_features, template, tolerance):
     n_markers=st.integers(2, 4),
     n_extra=st.integers(0, 3),
     min_score=st.sampled_from([1.0, 0.8, 0.5]),
+    windows=st.booleans(),
 )
-def test_kernel_finds_exactly_the_brute_force_solutions(seed, n_markers, n_extra, min_score):
+def test_kernel_finds_exactly_the_brute_force_solutions(seed, n_markers, n_extra, min_score, windows):
     rng = np.random.RandomState(seed)
     template = rng.normal(scale=100.0, size=(n_markers, 3))
     kinds, tuples, lo, hi, w, order, ptr, idx = _random_solver(rng, n_markers, 12, template, 15.0)
+    # Candidate windows (anchors) change the nodes visited, never the solutions.
+    anchors = _random_anchors(rng, order, ptr, idx, kinds, tuples) if windows else None
     # A cloud: the template moved a bit, plus points near it, shuffled.
     cloud = np.vstack([template + rng.normal(scale=5.0, size=template.shape),
                        template[rng.randint(n_markers, size=n_extra)] + rng.normal(scale=20.0, size=(n_extra, 3))])
     cloud = cloud[rng.permutation(len(cloud))]
     candidates = np.ones(len(cloud), dtype=np.bool_)
     n_sol, sol, scores, nodes, status = search_frame(
-        cloud, candidates, order, ptr, idx, kinds, tuples, lo, hi, w, 2, min_score, 1000, 10**7
+        cloud, candidates, order, ptr, idx, kinds, tuples, lo, hi, w, 2, min_score, 1000, 10**7, anchors
     )
     want, want_scores = naive.search_frame_naive(cloud, candidates, kinds, tuples, lo, hi, w, 2, min_score)
     got = {tuple(row) for row in sol[:n_sol]}

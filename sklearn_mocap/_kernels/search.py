@@ -31,6 +31,23 @@ first fatal rejection, nothing else: the assignment is only committed
 (point marked used, next depth entered) when every check passes. Batches run
 in chunks of frames that share one workspace, so nothing is allocated per
 frame.
+
+Candidate windows
+-----------------
+A depth may name an *anchor*: one of its closing features, a distance or a
+similarity ratio, whose other markers are already assigned. Its interval
+then bounds the distance from the new point to one assigned point (for a
+distance directly; for a ratio ``2 (x - y) / (x + y)`` with ``y`` known,
+``x`` lies in ``[y (2 + lo) / (2 - lo), y (2 + hi) / (2 - hi)]``, and
+symmetrically when the new marker is in the second segment). The points of
+the frame sorted by distance to that assigned point (sorted once per point
+and frame, when first needed) give the candidates inside the window by
+binary search, and the others are never tried. The window is a superset of
+the points that pass the anchor (ratio windows are widened by a relative
+1e-9 against rounding), every check is still evaluated on the candidates
+inside it, and it is used only when a rejection by the anchor alone would
+be fatal (always with ``min_score=1``): anchors change the nodes visited
+and the order in which solutions are found, never the set of solutions.
 """
 
 import numpy as np
@@ -90,6 +107,88 @@ def _value(kind, cloud, dist, n, i0, i1, i2, i3, axis):
 
 
 @njit(cache=True)
+def _sort_row(dist, n, a, nbr, nbd):
+    # Points of the frame by increasing distance to point ``a`` (ties by
+    # index), into row ``a`` of the flat (n, n) buffers ``nbr`` / ``nbd``.
+    base = a * n
+    if n <= 48:
+        for j in range(n):
+            d = dist[base + j]
+            k = j
+            while k > 0 and nbd[base + k - 1] > d:  # insertion sort: stable
+                nbd[base + k] = nbd[base + k - 1]
+                nbr[base + k] = nbr[base + k - 1]
+                k -= 1
+            nbd[base + k] = d
+            nbr[base + k] = j
+    else:
+        idx = np.argsort(dist[base : base + n], kind="mergesort")
+        for k in range(n):
+            nbr[base + k] = idx[k]
+            nbd[base + k] = dist[base + idx[k]]
+
+
+@njit(cache=True, inline="always")
+def _first_at_least(nbd, begin, end, value):
+    # First position in the sorted ``nbd[begin:end]`` holding ``>= value``.
+    while begin < end:
+        mid = (begin + end) // 2
+        if nbd[mid] < value:
+            begin = mid + 1
+        else:
+            end = mid
+    return begin
+
+
+@njit(cache=True, inline="always")
+def _first_above(nbd, begin, end, value):
+    # First position in the sorted ``nbd[begin:end]`` holding ``> value``.
+    while begin < end:
+        mid = (begin + end) // 2
+        if nbd[mid] <= value:
+            begin = mid + 1
+        else:
+            end = mid
+    return begin
+
+
+@njit(cache=True, inline="always")
+def _window(f, marker, kinds, tuples, lower, upper, assign, dist, n):
+    """``(anchor point, low, high)`` of the distance from the new point, or ``(-1, 0, 0)``."""
+    t0 = tuples[f, 0]
+    t1 = tuples[f, 1]
+    if kinds[f] == DISTANCE:
+        if t0 == marker and t1 != marker:
+            return assign[t1], lower[f], upper[f]
+        if t1 == marker and t0 != marker:
+            return assign[t0], lower[f], upper[f]
+        return -1, 0.0, 0.0
+    if kinds[f] != SIMILARITY_RATIO:
+        return -1, 0.0, 0.0
+    t2 = tuples[f, 2]
+    t3 = tuples[f, 3]
+    n_slots = (t0 == marker) + (t1 == marker) + (t2 == marker) + (t3 == marker)
+    if n_slots != 1:
+        return -1, 0.0, 0.0
+    lo = lower[f]
+    hi = upper[f]
+    if t0 == marker or t1 == marker:
+        # x = |AB| is new, y = |CD| known: x = y (2 + r) / (2 - r), increasing in r.
+        anchor = assign[t1] if t0 == marker else assign[t0]
+        y = dist[assign[t2] * n + assign[t3]]
+        low = 0.0 if lo <= -2.0 else y * (2.0 + lo) / (2.0 - lo)
+        high = np.inf if hi >= 2.0 else y * (2.0 + hi) / (2.0 - hi)
+    else:
+        # y = |CD| is new, x = |AB| known: y = x (2 - r) / (2 + r), decreasing in r.
+        anchor = assign[t3] if t2 == marker else assign[t2]
+        x = dist[assign[t0] * n + assign[t1]]
+        low = 0.0 if hi >= 2.0 else x * (2.0 - hi) / (2.0 + hi)
+        high = np.inf if lo <= -2.0 else x * (2.0 - lo) / (2.0 + lo)
+    # A superset against rounding: the ratio itself is checked on every candidate.
+    return anchor, low * (1.0 - 1e-9) - 1e-9, high * (1.0 + 1e-9) + 1e-9
+
+
+@njit(cache=True)
 def _search_into(
     cloud,
     candidates,
@@ -104,10 +203,14 @@ def _search_into(
     axis,
     min_score,
     node_budget,
+    anchors,
     dist,
+    nbr,
+    nbd,
+    sorted_row,
     assign,
     used,
-    next_point,
+    state,
     rejected,
     solutions,
     scores,
@@ -116,13 +219,15 @@ def _search_into(
 ):
     """The search of one frame, in caller-owned buffers.
 
+    ``anchors[d]`` is the anchor feature of depth ``d`` or ``-1``.
     ``assign`` has one slot per solver-local marker (it may hold more
     markers than ``order`` assigns: a search over a prefix of the order
-    leaves the others at ``-1``). ``dist``, ``used`` hold at least
-    ``n_points ** 2`` and ``n_points`` entries, ``next_point`` and
-    ``rejected`` at least ``len(order) + 1``. ``solutions`` (rows: stored
-    solutions, columns: markers) and ``scores`` are written up to their
-    first dimension; their other entries are left alone.
+    leaves the others at ``-1``). ``dist``, ``nbr``, ``nbd`` hold at least
+    ``n_points ** 2`` entries, ``sorted_row`` and ``used`` ``n_points``,
+    ``state`` is ``(3, len(order) + 1)`` (cursor, end and anchor point of
+    every depth) and ``rejected`` ``len(order) + 1``. ``solutions`` (rows:
+    stored solutions, columns: markers) and ``scores`` are written up to
+    their first dimension, their other entries are left alone.
 
     When ``evaluated`` is non-empty (one slot per feature) the search
     profiles its checks instead of pruning at the first fatal one: every
@@ -143,6 +248,7 @@ def _search_into(
     _fill_distances(cloud, dist)
     for p in range(n_points):
         used[p] = False
+        sorted_row[p] = False
     total_weight = 0.0
     for j in range(weights.shape[0]):
         total_weight += weights[j]
@@ -151,23 +257,44 @@ def _search_into(
     n_solutions = 0
     nodes = 0
     depth = 0
-    next_point[0] = 0
     rejected[0] = 0.0
     last = n_depths - 1
+    entering = True
     while depth >= 0:
         marker = order[depth]
+        if entering:
+            # First visit of this depth under the current prefix: where to look.
+            state[0, depth] = 0
+            state[1, depth] = n_points
+            state[2, depth] = -1
+            f = anchors[depth]
+            if f >= 0 and rejected[depth] + weights[f] > allowed_reject:
+                a, low, high = _window(f, marker, kinds, tuples, lower, upper, assign, dist, n_points)
+                if a >= 0:
+                    if not sorted_row[a]:
+                        _sort_row(dist, n_points, a, nbr, nbd)
+                        sorted_row[a] = True
+                    begin = a * n_points
+                    state[0, depth] = _first_at_least(nbd, begin, begin + n_points, low) - begin
+                    state[1, depth] = _first_above(nbd, begin, begin + n_points, high) - begin
+                    state[2, depth] = a
+            entering = False
         previous = assign[marker]
         if previous >= 0:  # leaving this depth's previous choice
             used[previous] = False
         lo_c = close_ptr[depth]
         hi_c = close_ptr[depth + 1]
         base = rejected[depth]
-        p = next_point[depth]
+        k = state[0, depth]
+        end = state[1, depth]
+        row = state[2, depth] * n_points
         lost = base
         found = False
-        while p < n_points:
+        p = -1
+        while k < end:
+            p = k if row < 0 else nbr[row + k]
+            k += 1
             if used[p] or not candidates[p]:
-                p += 1
                 continue
             nodes += 1
             if nodes > node_budget:
@@ -204,12 +331,11 @@ def _search_into(
             if ok:
                 found = True
                 break
-            p += 1
         if not found:  # this depth is exhausted: back up
             assign[marker] = -1
             depth -= 1
             continue
-        next_point[depth] = p + 1
+        state[0, depth] = k
         used[p] = True
         if depth == last:
             if n_solutions < max_solutions:
@@ -220,8 +346,23 @@ def _search_into(
             continue
         rejected[depth + 1] = lost
         depth += 1
-        next_point[depth] = 0
+        entering = True
     return n_solutions, nodes, SEARCH_DONE
+
+
+@njit(cache=True)
+def _workspace(n_points, n_markers, n_depths):
+    """Buffers of :func:`_search_into` for frames of up to ``n_points`` points."""
+    return (
+        np.empty(n_points * n_points),
+        np.empty(n_points * n_points, dtype=np.int64),
+        np.empty(n_points * n_points),
+        np.empty(n_points, dtype=np.bool_),
+        np.empty(n_markers, dtype=np.int64),
+        np.empty(n_points, dtype=np.bool_),
+        np.empty((3, n_depths + 1), dtype=np.int64),
+        np.empty(n_depths + 1),
+    )
 
 
 @njit(cache=True)
@@ -240,6 +381,7 @@ def search_frame(
     min_score,
     max_solutions,
     node_budget,
+    anchors=None,
 ):
     """Every assignment of the solver's markers to distinct cloud points that the ensemble accepts.
 
@@ -262,6 +404,10 @@ def search_frame(
         Solutions stored (counting goes on past it).
     node_budget : int
         Candidate points tried (over all depths) before the frame is given up.
+    anchors : ndarray of shape (n_markers,), int64, optional
+        Anchor feature of every depth (a distance or similarity ratio
+        closing there) or ``-1``; see "Candidate windows" in the module
+        docstring. Default: none, every depth scans every point.
 
     Returns
     -------
@@ -273,20 +419,19 @@ def search_frame(
     status : int
         ``SEARCH_DONE`` or ``SEARCH_BUDGET_EXCEEDED``.
     """
-    n_points = cloud.shape[0]
     n_markers = order.shape[0]
+    if anchors is None:
+        depth_anchor = np.full(n_markers, -1, dtype=np.int64)
+    else:
+        depth_anchor = anchors
     solutions = np.full((max_solutions, n_markers), -1, dtype=np.int64)
     scores = np.zeros(max_solutions)
-    dist = np.empty(n_points * n_points)
-    assign = np.empty(n_markers, dtype=np.int64)
-    used = np.empty(n_points, dtype=np.bool_)
-    next_point = np.empty(n_markers + 1, dtype=np.int64)
-    rejected = np.empty(n_markers + 1)
+    dist, nbr, nbd, sorted_row, assign, used, state, rejected = _workspace(cloud.shape[0], n_markers, n_markers)
     no_profile = np.zeros(0, dtype=np.int64)
     n_solutions, nodes, status = _search_into(
         cloud, candidates, order, close_ptr, close_idx, kinds, tuples, lower, upper, weights, axis,
-        min_score, node_budget, dist, assign, used, next_point, rejected, solutions, scores,
-        no_profile, no_profile,
+        min_score, node_budget, depth_anchor, dist, nbr, nbd, sorted_row, assign, used, state, rejected,
+        solutions, scores, no_profile, no_profile,
     )
     return n_solutions, solutions, scores, nodes, status
 
@@ -308,6 +453,7 @@ def search_batch(
     min_score,
     max_solutions,
     node_budget,
+    anchors=None,
 ):
     """:func:`search_frame` over CSR frames, ``prange`` over chunks of frames.
 
@@ -326,6 +472,10 @@ def search_batch(
     """
     n_frames = offsets.shape[0] - 1
     n_markers = order.shape[0]
+    if anchors is None:
+        depth_anchor = np.full(n_markers, -1, dtype=np.int64)
+    else:
+        depth_anchor = anchors
     n_solutions = np.zeros(n_frames, dtype=np.int64)
     solutions = np.full((n_frames, max_solutions, n_markers), -1, dtype=np.int64)
     scores = np.zeros((n_frames, max_solutions))
@@ -338,19 +488,15 @@ def search_batch(
         largest = 0
         for i in range(first, stop_frame):
             largest = max(largest, offsets[i + 1] - offsets[i])
-        dist = np.empty(largest * largest)
-        assign = np.empty(n_markers, dtype=np.int64)
-        used = np.empty(largest, dtype=np.bool_)
-        next_point = np.empty(n_markers + 1, dtype=np.int64)
-        rejected = np.empty(n_markers + 1)
+        dist, nbr, nbd, sorted_row, assign, used, state, rejected = _workspace(largest, n_markers, n_markers)
         no_profile = np.zeros(0, dtype=np.int64)
         for i in range(first, stop_frame):
             start = offsets[i]
             stop = offsets[i + 1]
             ns, nd, st = _search_into(
                 points[start:stop], candidate_mask[start:stop], order, close_ptr, close_idx, kinds,
-                tuples, lower, upper, weights, axis, min_score, node_budget, dist, assign, used,
-                next_point, rejected, solutions[i], scores[i], no_profile, no_profile,
+                tuples, lower, upper, weights, axis, min_score, node_budget, depth_anchor, dist, nbr, nbd,
+                sorted_row, assign, used, state, rejected, solutions[i], scores[i], no_profile, no_profile,
             )
             n_solutions[i] = ns
             nodes[i] = nd
@@ -358,67 +504,137 @@ def search_batch(
     return n_solutions, solutions, scores, nodes, status
 
 
-@njit(parallel=True, cache=True)
-def count_partial_solutions(
-    points, offsets, n_markers, order, close_ptr, close_idx, kinds, tuples, lower, upper, weights, axis,
-    min_score, node_budget,
-):
-    """Accepted assignments of the markers ``order`` (a prefix of a search order), frame by frame.
+@njit(cache=True)
+def _extend_one(cloud, partial, marker, features, kinds, tuples, lower, upper, weights, axis, base, allowed_reject, dist, used, assign, out_points, out_lost):
+    # Points that may take ``marker`` after the partial labeling ``partial``:
+    # written to out_points / out_lost when they are non-empty, counted always.
+    n_points = cloud.shape[0]
+    for m in range(partial.shape[0]):
+        assign[m] = partial[m]
+    for p in range(n_points):
+        used[p] = False
+    for m in range(partial.shape[0]):
+        if partial[m] >= 0:
+            used[partial[m]] = True
+    count = 0
+    for p in range(n_points):
+        if used[p]:
+            continue
+        assign[marker] = p
+        lost = base
+        ok = True
+        for c in range(features.shape[0]):
+            f = features[c]
+            i2 = tuples[f, 2]
+            i3 = tuples[f, 3]
+            v = _value(
+                kinds[f], cloud, dist, n_points, assign[tuples[f, 0]], assign[tuples[f, 1]],
+                assign[i2] if i2 >= 0 else -1, assign[i3] if i3 >= 0 else -1, axis,
+            )
+            if not (v >= lower[f] and v <= upper[f]):
+                lost += weights[f]
+                if lost > allowed_reject:
+                    ok = False
+                    break
+        if ok:
+            if out_points.shape[0] > 0:
+                out_points[count] = p
+                out_lost[count] = lost
+            count += 1
+    return count
 
-    What a search order is fitted from: the number of partial labelings that
-    survive the checks after the first ``k`` depths is the work the next
-    depth multiplies. Features whose markers are not all in ``order`` must
-    be left out of ``close_ptr``/``close_idx``.
+
+@njit(cache=True)
+def extend_partial_labelings(
+    points, offsets, frame_of, partial, lost, marker, features, kinds, tuples, lower, upper, weights, axis,
+    allowed_reject, materialize,
+):
+    """Extend partial labelings by one marker, keeping the extensions that pass its checks.
+
+    What a search order is fitted from: the number of partial labelings
+    that survive the first ``k`` markers is the work the next depth of a
+    search multiplies. Extending the survivors of a prefix costs one depth,
+    where re-running the search over the prefix would cost all of them.
 
     Parameters
     ----------
     points, offsets : ndarray
         CSR frames.
-    n_markers : int
-        Solver-local markers (the tuples' index range).
-    order, close_ptr, close_idx, kinds, tuples, lower, upper, weights, axis, min_score, node_budget
+    frame_of : ndarray of shape (n_partial,), int64
+        Frame of every partial labeling.
+    partial : ndarray of shape (n_partial, n_markers), int64
+        Point (within its frame) of every solver-local marker, ``-1`` where
+        unassigned (``marker`` must be unassigned).
+    lost : ndarray of shape (n_partial,)
+        Weight of the checks each partial labeling already failed.
+    marker : int
+        The marker to add.
+    features : ndarray of int64
+        The checks that close when ``marker`` is added.
+    kinds, tuples, lower, upper, weights, axis
         As in :func:`search_frame`.
+    allowed_reject : float
+        Rejected weight that prunes (``(1 - min_score) * total + 1e-9 * total``
+        as in the search).
+    materialize : bool
+        Also return the surviving extensions (else only their counts).
 
     Returns
     -------
-    n_solutions : ndarray of shape (n_frames,), int64
-        Surviving partial assignments; frames over the budget give the
-        count reached so far.
-    nodes : ndarray of shape (n_frames,), int64
-    status : ndarray of shape (n_frames,), int64
+    counts : ndarray of shape (n_partial,), int64
+        Surviving extensions of every partial labeling.
+    frame_of, partial, lost : ndarray
+        The extensions, in the order of their parents and then of the new
+        point (empty unless ``materialize``).
     """
+    n_partial = partial.shape[0]
+    n_markers = partial.shape[1]
+    counts = np.zeros(n_partial, dtype=np.int64)
     n_frames = offsets.shape[0] - 1
-    n_depths = order.shape[0]
-    n_solutions = np.zeros(n_frames, dtype=np.int64)
-    nodes = np.zeros(n_frames, dtype=np.int64)
-    status = np.zeros(n_frames, dtype=np.int64)
-    n_chunks = (n_frames + _CHUNK - 1) // _CHUNK
-    for chunk in prange(n_chunks):
-        first = chunk * _CHUNK
-        stop_frame = min(first + _CHUNK, n_frames)
-        largest = 0
-        for i in range(first, stop_frame):
-            largest = max(largest, offsets[i + 1] - offsets[i])
-        dist = np.empty(largest * largest)
-        assign = np.empty(n_markers, dtype=np.int64)
-        used = np.empty(largest, dtype=np.bool_)
-        next_point = np.empty(n_depths + 1, dtype=np.int64)
-        rejected = np.empty(n_depths + 1)
-        solutions = np.empty((0, n_markers), dtype=np.int64)
-        scores = np.empty(0)
-        no_profile = np.zeros(0, dtype=np.int64)
-        for i in range(first, stop_frame):
-            start = offsets[i]
-            stop = offsets[i + 1]
-            ns, nd, st = _search_into(
-                points[start:stop], np.ones(stop - start, dtype=np.bool_), order, close_ptr, close_idx,
-                kinds, tuples, lower, upper, weights, axis, min_score, node_budget, dist, assign, used,
-                next_point, rejected, solutions, scores, no_profile, no_profile,
-            )
-            n_solutions[i] = ns
-            nodes[i] = nd
-            status[i] = st
-    return n_solutions, nodes, status
+    largest = 0
+    for i in range(n_frames):
+        largest = max(largest, offsets[i + 1] - offsets[i])
+    dist = np.empty(largest * largest)
+    used = np.empty(largest, dtype=np.bool_)
+    assign = np.empty(n_markers, dtype=np.int64)
+    new_points = np.empty(largest if materialize else 0, dtype=np.int64)
+    lost_of = np.empty(largest if materialize else 0)
+    # Materialized extensions, grown by doubling.
+    new_frame = np.empty(n_partial if materialize else 0, dtype=np.int64)
+    new_partial = np.empty((n_partial if materialize else 0, n_markers), dtype=np.int64)
+    new_lost = np.empty(n_partial if materialize else 0)
+    total = 0
+    frame = -1
+    for r in range(n_partial):
+        i = frame_of[r]
+        cloud = points[offsets[i] : offsets[i + 1]]
+        if i != frame:  # partial labelings come grouped by frame: one table per frame
+            _fill_distances(cloud, dist)
+            frame = i
+        k = _extend_one(
+            cloud, partial[r], marker, features, kinds, tuples, lower, upper, weights, axis, lost[r],
+            allowed_reject, dist, used, assign, new_points, lost_of,
+        )
+        counts[r] = k
+        if not materialize:
+            continue
+        if total + k > new_frame.shape[0]:
+            size = max(2 * new_frame.shape[0], total + k)
+            grown_frame = np.empty(size, dtype=np.int64)
+            grown_partial = np.empty((size, n_markers), dtype=np.int64)
+            grown_lost = np.empty(size)
+            grown_frame[:total] = new_frame[:total]
+            grown_partial[:total] = new_partial[:total]
+            grown_lost[:total] = new_lost[:total]
+            new_frame, new_partial, new_lost = grown_frame, grown_partial, grown_lost
+        for j in range(k):
+            new_frame[total] = i
+            for m in range(n_markers):
+                new_partial[total, m] = partial[r, m]
+            new_partial[total, marker] = new_points[j]
+            new_lost[total] = lost_of[j]
+            total += 1
+    return counts, new_frame[:total].copy(), new_partial[:total].copy(), new_lost[:total].copy()
 
 
 @njit(cache=True)
@@ -429,9 +645,10 @@ def profile_checks(
     """How often every feature is checked and fails in the searches of CSR frames.
 
     Every feature closing at a depth is evaluated for every candidate point
-    there (no early exit), so ``rejections[f] / evaluated[f]`` is the share
-    of the candidates at ``f``'s depth that ``f`` alone rejects: what orders
-    the checks of a depth. Serial, so that the counts need no locks.
+    there (no early exit, no candidate windows), so ``rejections[f] /
+    evaluated[f]`` is the share of the candidates at ``f``'s depth that
+    ``f`` alone rejects: what orders the checks of a depth and picks its
+    anchor. Serial, so that the counts need no locks.
 
     Returns
     -------
@@ -440,16 +657,13 @@ def profile_checks(
     """
     n_frames = offsets.shape[0] - 1
     n_markers = order.shape[0]
+    depth_anchor = np.full(n_markers, -1, dtype=np.int64)
     evaluated = np.zeros(kinds.shape[0], dtype=np.int64)
     rejections = np.zeros(kinds.shape[0], dtype=np.int64)
     largest = 0
     for i in range(n_frames):
         largest = max(largest, offsets[i + 1] - offsets[i])
-    dist = np.empty(largest * largest)
-    assign = np.empty(n_markers, dtype=np.int64)
-    used = np.empty(largest, dtype=np.bool_)
-    next_point = np.empty(n_markers + 1, dtype=np.int64)
-    rejected = np.empty(n_markers + 1)
+    dist, nbr, nbd, sorted_row, assign, used, state, rejected = _workspace(largest, n_markers, n_markers)
     solutions = np.empty((0, n_markers), dtype=np.int64)
     scores = np.empty(0)
     for i in range(n_frames):
@@ -457,7 +671,7 @@ def profile_checks(
         stop = offsets[i + 1]
         _search_into(
             points[start:stop], np.ones(stop - start, dtype=np.bool_), order, close_ptr, close_idx, kinds,
-            tuples, lower, upper, weights, axis, min_score, node_budget, dist, assign, used, next_point,
-            rejected, solutions, scores, evaluated, rejections,
+            tuples, lower, upper, weights, axis, min_score, node_budget, depth_anchor, dist, nbr, nbd,
+            sorted_row, assign, used, state, rejected, solutions, scores, evaluated, rejections,
         )
     return evaluated, rejections
