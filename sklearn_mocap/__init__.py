@@ -3,12 +3,25 @@
 The method is the one of Jiménez Bascones, Graña and López-Guede, "Robust
 labeling of human motion markers in the presence of occlusions"
 (Neurocomputing 353, 2019): geometric weak classifiers selected by a tailored
-AdaBoost, a tree-search solver, and partial solvers merged through a labeling
-matrix. The data model is described in :mod:`sklearn_mocap.frames`.
+AdaBoost (:class:`GeometricAdaBoostVerifier`), a tree-search solver
+(:class:`PartialSolver`), and partial solvers merged through a labeling matrix
+(:class:`PartialSolverEnsembleSearch`). The data model is described in
+:mod:`sklearn_mocap.frames`.
 """
 
+from .ensemble import PartialSolverEnsembleSearch
 from .markers import HELEN_HAYES, MarkerModel, get_marker_model
+from .solver import PartialSolver
+from .verifier import GeometricAdaBoostVerifier
 
 __version__ = "0.1.0.dev0"
 
-__all__ = ["HELEN_HAYES", "MarkerModel", "get_marker_model", "__version__"]
+__all__ = [
+    "HELEN_HAYES",
+    "GeometricAdaBoostVerifier",
+    "MarkerModel",
+    "PartialSolver",
+    "PartialSolverEnsembleSearch",
+    "get_marker_model",
+    "__version__",
+]

@@ -33,7 +33,7 @@ from .utils import numba_threads
 __all__ = ["PartialSolver", "SearchResult", "closing_schedule", "fit_marker_order", "fit_search_order"]
 
 
-def closing_schedule(order, feature_markers, priority=None):
+def closing_schedule(order, feature_markers, priority=None, defer=None):
     """Which selected features close at each depth of the search, and in which order they are checked.
 
     A feature closes at the depth where the last of its markers is assigned.
@@ -52,6 +52,11 @@ def closing_schedule(order, feature_markers, priority=None):
         and ``None``: in feature order). The search prunes at the first
         fatal rejection, so checks that reject most per unit of cost should
         come first; the order never changes which labelings are accepted.
+    defer : array-like of shape (n_features,) of bool, optional
+        Features checked at the last depth only, after the others there:
+        checks that almost never reject a partial labeling cost more on the
+        way down than they save. A complete labeling still meets every
+        check, so the accepted labelings are the same.
 
     Returns
     -------
@@ -70,6 +75,8 @@ def closing_schedule(order, feature_markers, priority=None):
     ([0, 0, 1, 3], [0, 1, 2])
     >>> closing_schedule([1, 0, 2], tuples, priority=[0, 1, 2])[1].tolist()
     [0, 2, 1]
+    >>> closing_schedule([1, 0, 2], tuples, defer=[True, False, False])[0].tolist()
+    [0, 0, 0, 3]
     >>> [a.tolist() for a in closing_schedule([1, 0], tuples)]
     [[0, 0, 1], [0]]
     """
@@ -88,7 +95,13 @@ def closing_schedule(order, feature_markers, priority=None):
     rank = np.zeros(tuples.shape[0]) if priority is None else -np.asarray(priority, dtype=np.float64).reshape(-1)
     if rank.shape[0] != tuples.shape[0]:
         raise ValueError(f"priority needs one value per feature ({tuples.shape[0]}); got {rank.shape[0]}.")
-    idx = closing[np.lexsort((closing, rank[closing], closes_at[closing]))].astype(np.int64)
+    late = np.zeros(tuples.shape[0], dtype=bool)
+    if defer is not None:
+        late = np.asarray(defer, dtype=bool).reshape(-1)
+        if late.shape[0] != tuples.shape[0]:
+            raise ValueError(f"defer needs one value per feature ({tuples.shape[0]}); got {late.shape[0]}.")
+        closes_at = np.where(late & (closes_at >= 0), order.size - 1, closes_at)
+    idx = closing[np.lexsort((closing, rank[closing], late[closing], closes_at[closing]))].astype(np.int64)
     ptr = np.zeros(order.size + 1, dtype=np.int64)
     np.cumsum(np.bincount(closes_at[closing], minlength=order.size), out=ptr[1:])
     return ptr, idx
@@ -143,18 +156,32 @@ def fit_marker_order(n_markers, feature_markers, feature_weights):
 
 
 #: Training frames the search order and the order of checks are measured on.
-_ORDER_FRAMES = 200
+_ORDER_FRAMES = 120
 
 #: Partial labelings (over all sample frames) past which the order is no longer measured.
 _MAX_ORDER_LABELINGS = 2_000_000
+
+#: Weight of a surviving partial labeling in the order's cost, in checks: about
+#: what it costs at the next depth, where a window usually leaves a few points.
+_SURVIVOR_COST = 3.0
+
+#: Checks that reject at most this share of the candidates at their depth wait for the last depth.
+_DEFER_REJECTION = 0.05
 
 #: An anchor must reject at least this share of a depth's candidates to pay for its sorted rows.
 _MIN_ANCHOR_REJECTION = 0.5
 
 #: Rough cost of one check of each kind in the search kernel (kind code ->
-#: relative time): distances, ratios and elevations read the per-frame
-#: distance table, angles and chirality terms compute from coordinates.
+#: relative time): every kind reads its lengths from the per-frame distance
+#: table, but an angle takes an arccos and a signed volume a determinant.
 _CHECK_COST = np.array([1.0, 1.0, 1.5, 4.0, 3.0, 1.5, 5.0])
+
+
+def _windowable(kind, markers, new):
+    """Can this feature window the candidate points when marker ``new`` closes it? (see the search kernel)"""
+    if kind == DISTANCE:
+        return True
+    return kind == SIMILARITY_RATIO and int((markers == new).sum()) == 1
 
 
 def _frame_sample(points, offsets, n_frames):
@@ -170,19 +197,23 @@ def _frame_sample(points, offsets, n_frames):
     return np.ascontiguousarray(points[rows]), sub_offsets
 
 
-def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20_000):
+def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20_000, n_starts=1):
     """Search order and order of checks measured on training clouds.
 
     The work of the depth-first search is the number of partial labelings
     that survive the first depths, times the points tried at the next one.
-    Greedily, the marker order starts with the pair of markers whose checks
-    leave the fewest accepted pairs of points in the clouds, then adds the
-    marker that leaves the fewest partial labelings (ties: the weight order
-    of :func:`fit_marker_order`). Within a depth, the checks are then sorted
+    Greedily, measured on the clouds, the marker order starts with the pair
+    of markers that costs least and then adds the marker that costs least,
+    where a depth costs, in checks, the candidate points it tries (all free
+    points, or those inside the window of a distance or ratio, see
+    ``anchors``), the checks closing there for every partial labeling that
+    survives them, and three more per survivor for the next depth (ties:
+    the weight order of :func:`fit_marker_order`). Within a depth, the checks are then sorted
     by the share of candidates each rejects on its own, per unit of cost (a
     distance reads a table, a signed volume computes a determinant), so the
-    first check usually prunes. Neither choice changes which labelings are
-    accepted, only how fast.
+    first check usually prunes; checks that almost never reject wait for the
+    last depth. None of these choices changes which labelings are accepted,
+    only how fast.
 
     Parameters
     ----------
@@ -196,6 +227,11 @@ def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20
         The solver's ``min_score``.
     node_budget : int, default=20_000
         Per frame, for the measurement of the checks.
+    n_starts : int, default=1
+        Orders grown from the cheapest pairs of markers; the one expected to
+        cost least is kept (a cheap first pair can lead to an expensive
+        middle). Measured on gait-mcgill, 6 starts found the order of one
+        start, at 4 times the cost.
 
     Returns
     -------
@@ -206,7 +242,7 @@ def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20
         Per depth, the distance or similarity ratio whose interval bounds
         the candidate points (see "Candidate windows" in
         :mod:`sklearn_mocap._kernels.search`), ``-1`` for none: the
-        closing feature of that kind rejecting most candidates, when it
+        closing feature of those kinds rejecting most candidates, when it
         rejects at least half of them.
 
     Examples
@@ -238,15 +274,31 @@ def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20
         allowed = (1.0 - float(min_score)) * total + 1e-9 * total
         members = [set(t[t >= 0].tolist()) for t in tuples]
 
-        def extend(labelings, placed, m, materialize):
-            # The checks that close when m joins the markers placed.
-            features = np.array(
-                [f for f, mem in enumerate(members) if m in mem and mem <= placed | {m}], dtype=np.int64
-            )
+        def closing(placed, m):
+            # The checks that close when m joins the markers placed; the ones
+            # that could window the candidates first (see cost).
+            closes = [f for f, mem in enumerate(members) if m in mem and mem <= placed | {m}]
+            first = [f for f in closes if _windowable(kinds[f], tuples[f], m)]
+            return np.array(first + [f for f in closes if f not in first], dtype=np.int64), len(first)
+
+        def extend(labelings, placed, m, materialize=False, count_windows=False):
+            features, n_first = closing(placed, m)
             return extend_partial_labelings(
                 points, offsets, *labelings, m, features, kinds, tuples, lower, upper, weights, axis,
-                allowed, materialize,
+                allowed, materialize, n_first if count_windows else 0,
             )
+
+        def cost(labelings, placed, m):
+            # The work of the search at this depth, in checks: every candidate
+            # point it tries (all free points, or those inside the window of
+            # the best anchor) costs about one check, every survivor all the
+            # checks closing here; plus what the survivors will cost next.
+            counts, passes, tried = extend(labelings, placed, m, count_windows=True)[:3]
+            if passes.size and passes.min() <= (1.0 - _MIN_ANCHOR_REJECTION) * tried:
+                tried = int(passes.min())
+            survivors = int(counts.sum())
+            work = tried + survivors * len(closing(placed, m)[0])
+            return work + _SURVIVOR_COST * survivors, work, survivors
 
         sizes = np.diff(offsets)
         single_frame = np.repeat(np.arange(n_frames, dtype=np.int64), sizes)
@@ -257,26 +309,40 @@ def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20
             partial[:, a] = single_point
             return single_frame, partial, np.zeros(len(points))
 
-        # The first pair decides the most: every later depth multiplies its survivors.
-        best = None
+        def grow(a, b, spent, limit):
+            # Greedy from the pair (a, b): the order and the nodes it is expected
+            # to cost, or None once that passes ``limit`` (a better one is known).
+            order = [a, b] if rank[a] < rank[b] else [b, a]
+            labelings = extend(singles(order[0]), {order[0]}, order[1], materialize=True)[3:]
+            while len(order) < n_markers:
+                if spent >= limit:
+                    return None, np.inf
+                if len(labelings[0]) > _MAX_ORDER_LABELINGS:
+                    # Checks too weak to measure on (and to keep in memory): the weight order for the rest.
+                    return order + sorted((m for m in range(n_markers) if m not in order), key=lambda m: rank[m]), np.inf
+                placed = set(order)
+                (_, work, _), _, m = min((cost(labelings, placed, m), rank[m], m) for m in range(n_markers) if m not in placed)
+                spent += work
+                order.append(m)
+                if len(order) < n_markers:
+                    labelings = extend(labelings, placed, m, materialize=True)[3:]
+            return order, spent
+
+        pairs = []
         for a in range(n_markers):
             start_a = singles(a)
             for b in range(a + 1, n_markers):
-                key = (int(extend(start_a, {a}, b, False)[0].sum()), rank[a] + rank[b], a, b)
-                best = key if best is None or key < best else best
-        a, b = best[2], best[3]
-        order = [a, b] if rank[a] < rank[b] else [b, a]
-        labelings = extend(singles(order[0]), {order[0]}, order[1], True)[1:]
-        while len(order) < n_markers:
-            placed = set(order)
-            rest = [m for m in range(n_markers) if m not in placed]
-            if len(labelings[0]) > _MAX_ORDER_LABELINGS:
-                # Too weak checks to measure on: the weight order for the rest.
-                order += sorted(rest, key=lambda m: rank[m])
-                break
-            m = min(rest, key=lambda m: (int(extend(labelings, placed, m, False)[0].sum()), rank[m], m))
-            labelings = extend(labelings, placed, m, True)[1:]
-            order.append(m)
+                combined, work, survivors = cost(start_a, {a}, b)
+                pairs.append((combined, survivors, rank[a] + rank[b], a, b, work))
+        pairs.sort()
+        best = None
+        for _, survivors, _, a, b, work in pairs[: max(int(n_starts), 1)]:
+            if survivors > _MAX_ORDER_LABELINGS:
+                continue
+            grown, spent = grow(a, b, float(work), np.inf if best is None else best[0])
+            if grown is not None and (best is None or spent < best[0]):
+                best = (spent, grown)
+        order = best[1] if best is not None else list(fallback)
         order = np.asarray(order, dtype=np.int64)
     close_ptr, close_idx = closing_schedule(order, tuples)
     if kinds.size == 0 or len(offsets) < 2:
@@ -290,17 +356,15 @@ def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20
     priority = np.where(evaluated > 0, rate / _CHECK_COST[kinds], -1.0 + weights / (1.0 + weights.max()))
     anchors = np.full(order.size, -1, dtype=np.int64)
     for depth in range(order.size):
-        closing = close_idx[close_ptr[depth] : close_ptr[depth + 1]]
-        windowed = [
-            f for f in closing
-            if rate[f] >= _MIN_ANCHOR_REJECTION
-            and (kinds[f] == DISTANCE or (kinds[f] == SIMILARITY_RATIO and (tuples[f] == order[depth]).sum() == 1))
-        ]
+        at_depth = close_idx[close_ptr[depth] : close_ptr[depth + 1]]
+        windowed = [f for f in at_depth if rate[f] >= _MIN_ANCHOR_REJECTION and _windowable(kinds[f], tuples[f], order[depth])]
         if windowed:
             anchors[depth] = max(windowed, key=lambda f: (rate[f], kinds[f] == DISTANCE, -f))
             # Inside its window the anchor passes (nearly) always: check it last.
             priority[anchors[depth]] = -2.0
-    close_ptr, close_idx = closing_schedule(order, tuples, priority)
+    defer = (evaluated > 0) & (rate <= _DEFER_REJECTION)
+    defer[anchors[anchors >= 0]] = False  # a window needs its anchor at its depth
+    close_ptr, close_idx = closing_schedule(order, tuples, priority, defer)
     return order, close_ptr, close_idx, anchors
 
 
@@ -318,7 +382,8 @@ class SearchResult:
     scores : ndarray of shape (n_frames, max_solutions)
         Score J of each stored solution.
     nodes : ndarray of shape (n_frames,)
-        Search nodes visited (assignments tried).
+        Search nodes: candidate points tried at some depth (the points a
+        candidate window leaves out are not tried).
     budget_exceeded : ndarray of shape (n_frames,), bool
         Frames given up at the node budget; they get no answer.
     """
@@ -339,38 +404,61 @@ class SearchResult:
 _MINED_PER_FRAME = 8
 
 
-def _mining_frames(marker_arrays, n_frames, n_occlusions, rng):
-    """CSR clouds of training frames (0..n_occlusions markers removed) and their true labels."""
+def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0):
+    """CSR clouds of training frames and their true labels (``-1`` for ghosts).
+
+    Every frame gets 0..``n_occlusions`` markers removed and 0..``n_ghosts``
+    stray points ("volume" ghosts) added, uniformly.
+    """
     from .simulation import simulate_frames
 
     usable = np.flatnonzero((~np.isnan(marker_arrays[:, :, 0])).sum(axis=1) >= 2)
     pick = usable if usable.size <= n_frames else np.sort(rng.choice(usable, n_frames, replace=False))
     k = rng.randint(0, n_occlusions + 1, size=pick.size)
-    frames, labels = simulate_frames(marker_arrays[pick], n_occlusions=k, random_state=rng)
+    # Drawn only when asked, so that callers without ghosts see the same frames as before.
+    ghosts = rng.randint(0, n_ghosts + 1, size=pick.size) if n_ghosts else 0
+    frames, labels = simulate_frames(
+        marker_arrays[pick], n_occlusions=k, n_ghosts=ghosts, ghost_mode="volume", random_state=rng
+    )
     points, offsets = frames_to_csr(frames)
     truth = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
     return points, offsets, truth
 
 
+def _stack(frames):
+    """CSR ``(points, offsets)`` of frames already checked by :func:`check_frames` (no second check)."""
+    sizes = np.fromiter((len(f) for f in frames), dtype=np.int64, count=len(frames))
+    offsets = np.zeros(len(frames) + 1, dtype=np.int64)
+    np.cumsum(sizes, out=offsets[1:])
+    points = np.concatenate(frames) if len(frames) else np.empty((0, 3))
+    return np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3), offsets
+
+
 def _default_verifier():
-    """The verifier used when ``verifier=None``."""
+    """The verifier used when ``verifier=None`` (see the class docstring for the measurement)."""
     from .verifier import GeometricAdaBoostVerifier
 
-    return GeometricAdaBoostVerifier()
+    return GeometricAdaBoostVerifier(
+        feature_kinds="all", tolerance=1.5, target_false_acceptance=1e-4, max_features=600
+    )
 
 
 def _check_subset(subset, model: MarkerModel) -> np.ndarray:
+    """Sorted full-model indices of a subset given by marker names or indices."""
     if subset is None:
         return np.arange(model.n_markers, dtype=np.int64)
     items = list(subset)
-    if not items:
-        raise ValueError("subset must name at least one marker.")
+    if len(items) < 2:
+        # No geometric feature has fewer than two markers: nothing to verify.
+        raise ValueError(f"subset must name at least two markers; got {items}.")
     if all(isinstance(s, str) for s in items):
         idx = model.indices(items)
-    else:
+    elif all(isinstance(s, numbers.Integral) and not isinstance(s, bool) for s in items):
         idx = np.asarray(items, dtype=np.int64)
         if idx.min() < 0 or idx.max() >= model.n_markers:
             raise ValueError(f"subset indices must lie in 0..{model.n_markers - 1}; got {items}.")
+    else:
+        raise ValueError(f"subset must hold marker names or indices, not a mix or other types; got {items}.")
     if np.unique(idx).size != idx.size:
         raise ValueError(f"subset repeats a marker: {items}.")
     return np.sort(idx)
@@ -383,7 +471,18 @@ class PartialSolver(BaseEstimator):
     ----------
     verifier : GeometricAdaBoostVerifier or None, default=None
         Template verifier, cloned and fitted on the subset's markers.
-        ``None`` uses ``GeometricAdaBoostVerifier()``.
+        ``None`` uses ``GeometricAdaBoostVerifier(feature_kinds='all',
+        tolerance=1.5, target_false_acceptance=1e-4, max_features=600)``:
+        measured on gait-mcgill (person-grouped 4-fold, full 15-marker
+        solver, ``benchmarks/bench_solver.py``) it labels 99.6 to 100 % of
+        the complete frames of unseen people exactly right and none wrongly.
+        The verifier's own default (scale-free kinds, tolerance 1, at most
+        100 features) is built for small partial solvers: on the full model
+        it stops at its feature cap and leaves a few percent of the frames
+        ambiguous; tolerance 1 rejects the frames of some people (HC040A,
+        HC055A), and raw distances carry over between the children and young
+        adults of that data at this tolerance. Wider intervals cost robustness
+        to stray points (see the benchmark).
     markers : str, sequence of str or MarkerModel, default='helen-hayes'
         The full marker model (labels returned use its indices).
     subset : sequence of str or int, or None, default=None
@@ -409,12 +508,21 @@ class PartialSolver(BaseEstimator):
         the wrong labelings a search meets in a real cloud are not, and
         without this round the search finds many labelings per frame.
         ``0`` keeps the verifier fitted on permutations alone.
-    n_mining_frames : int, default=500
+    n_mining_frames : int, default=1500
         Training frames searched per mining round.
     n_occlusions : int, default=0
         Mining frames get 0 to ``n_occlusions`` markers removed, so that the
         verifier also learns what a search accepts when one of its markers
         is missing.
+    n_mining_ghosts : int, default=3
+        Mining frames get 0 to ``n_mining_ghosts`` stray points (uniform in
+        the frame's enlarged bounding box, see
+        :func:`~sklearn_mocap.simulation.add_ghosts`), so that the verifier
+        learns to reject a stray point in place of a marker. Permuted
+        labelings never contain a point that is no marker. Measured on
+        gait-mcgill with 3 stray points per held-out frame (tolerance 1):
+        17 to 37 % of the frames ambiguous without, 11 to 18 % with. Used by
+        :meth:`fit`; an ensemble search brings its own mining frames.
     random_state : int, RandomState instance or None, default=None
     n_jobs : int or None, default=None
         Threads for the search over frames; results do not depend on it.
@@ -429,20 +537,27 @@ class PartialSolver(BaseEstimator):
     order_ : ndarray of shape (n_subset,)
         Solver-local marker assigned at each depth.
     close_ptr_, close_idx_ : ndarray
-        Which features close at each depth.
+        Which features close at each depth, in the order they are checked
+        (see :func:`fit_search_order`).
+    anchors_ : ndarray of shape (n_subset,)
+        Per depth, the feature whose interval windows the candidate points,
+        or ``-1``.
+    n_mined_negatives_ : int
+        Wrong labelings added to the verifier's negatives by mining.
     hit_rates_ : ndarray of shape (n_subset,) or None
-        Set by :meth:`measure_hit_rates`.
+        Set by :meth:`measure_hit_rates`, with ``answer_rate_`` and
+        ``n_answers_``.
 
     Examples
     --------
     >>> from sklearn_mocap.datasets import make_synthetic_gait
     >>> from sklearn_mocap.solver import PartialSolver
     >>> data = make_synthetic_gait(n_people=3, n_frames_per_person=200, random_state=0)
-    >>> solver = PartialSolver(subset=["LASI", "RASI", "SACR", "LTHI", "RTHI"], random_state=0)
-    >>> solver = solver.fit(data.marker_arrays)
-    >>> labels = solver.predict(data.frames[:5])
+    >>> pelvis_thighs = ["LASI", "RASI", "SACR", "LTHI", "RTHI", "LKNE", "RKNE"]
+    >>> solver = PartialSolver(subset=pelvis_thighs, random_state=0).fit(data.marker_arrays)
+    >>> labels = solver.predict(data.frames[:5])  # whole clouds: the shank and foot points too
     >>> [int((lab >= 0).sum()) for lab in labels]
-    [5, 5, 5, 5, 5]
+    [7, 7, 7, 7, 7]
     """
 
     _parameter_constraints: dict = {
@@ -457,6 +572,7 @@ class PartialSolver(BaseEstimator):
         "n_mining_rounds": [Interval(numbers.Integral, 0, None, closed="left")],
         "n_mining_frames": [Interval(numbers.Integral, 1, None, closed="left")],
         "n_occlusions": [Interval(numbers.Integral, 0, None, closed="left")],
+        "n_mining_ghosts": [Interval(numbers.Integral, 0, None, closed="left")],
         "random_state": ["random_state"],
         "n_jobs": [None, numbers.Integral],
     }
@@ -472,8 +588,9 @@ class PartialSolver(BaseEstimator):
         node_budget=200_000,
         n_negatives=4,
         n_mining_rounds=3,
-        n_mining_frames=500,
+        n_mining_frames=1500,
         n_occlusions=0,
+        n_mining_ghosts=3,
         random_state=None,
         n_jobs=None,
     ):
@@ -488,6 +605,7 @@ class PartialSolver(BaseEstimator):
         self.n_mining_rounds = n_mining_rounds
         self.n_mining_frames = n_mining_frames
         self.n_occlusions = n_occlusions
+        self.n_mining_ghosts = n_mining_ghosts
         self.random_state = random_state
         self.n_jobs = n_jobs
 
@@ -528,9 +646,12 @@ class PartialSolver(BaseEstimator):
                 )
         rng = check_random_state(self.random_state)
         seed_table, seed_verifier = rng.randint(np.iinfo(np.int32).max, size=2)
+        # make_verifier_table's severities (2, 2, 3, 'random'), capped for two-marker subsets.
+        severities = tuple(k if k == "random" else min(k, self.subset_.size) for k in (2, 2, 3, "random"))
         table, target, severity, details = make_verifier_table(
             marker_arrays[:, self.subset_],
             n_negatives=self.n_negatives,
+            severities=severities,
             mirror=sub_model.mirror,
             random_state=seed_table,
             return_details=True,
@@ -540,7 +661,8 @@ class PartialSolver(BaseEstimator):
         row_groups = None if groups is None else groups[details.frame]
         problem = self.verifier_._prepare(table, target, sample_weight=severity, groups=row_groups)
         self.verifier_._solve(problem)
-        self._mine(problem, _mining_frames(marker_arrays, self.n_mining_frames, self.n_occlusions, rng))
+        mining = _mining_frames(marker_arrays, self.n_mining_frames, self.n_occlusions, rng, self.n_mining_ghosts)
+        self._mine(problem, mining)
         self.hit_rates_ = None
         return self
 
@@ -568,8 +690,7 @@ class PartialSolver(BaseEstimator):
     def _set_schedule(self, sample):
         """Order the search for the current verifier, measured on ``sample`` (CSR training clouds)."""
         self.order_, self.close_ptr_, self.close_idx_, self.anchors_ = fit_search_order(
-            self.verifier_, *sample, min_score=self.min_score,
-            node_budget=min(int(self.node_budget), 20_000),
+            self.verifier_, *sample, min_score=self.min_score, node_budget=min(int(self.node_budget), 20_000)
         )
 
     def _fit_from_evidence(self, evidence, template, seed, mining):
@@ -615,7 +736,7 @@ class PartialSolver(BaseEstimator):
         check_is_fitted(self)
         frames, mask = check_frames(frames, return_mask=True)
         labels = check_labels(labels, frames, self.model_.n_markers, marker_names=self.model_.names, mask=mask)
-        points, offsets = frames_to_csr(frames)
+        points, offsets = _stack(frames)
         result = self._search_csr(points, offsets, np.ones(len(points), dtype=np.bool_))
         truth = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
         self.hit_rates_ = self._hit_rates_from(result, offsets, truth, min_answers)
@@ -668,13 +789,14 @@ class PartialSolver(BaseEstimator):
         """
         check_is_fitted(self)
         frames = check_frames(frames)
-        points, offsets = frames_to_csr(frames)
+        points, offsets = _stack(frames)
         if candidates is None:
             mask = np.ones(len(points), dtype=np.bool_)
         else:
-            mask = np.concatenate([np.asarray(c, dtype=np.bool_) for c in candidates]) if len(frames) else np.ones(0, bool)
-            if mask.shape[0] != points.shape[0]:
+            flags = [np.asarray(c, dtype=np.bool_).reshape(-1) for c in candidates]
+            if len(flags) != len(frames) or any(f.size != len(fr) for f, fr in zip(flags, frames)):
                 raise ValueError("candidates must hold one flag per point of every frame.")
+            mask = np.concatenate(flags) if flags else np.ones(0, dtype=np.bool_)
         return self._search_csr(points, offsets, mask)
 
     def predict(self, frames):
@@ -690,15 +812,14 @@ class PartialSolver(BaseEstimator):
             Full-model marker index of each point the solver labels, ``-1``
             elsewhere; all ``-1`` for a frame without exactly one answer.
         """
+        check_is_fitted(self)
         frames = check_frames(frames)
-        result = self.search(frames)
-        return self._labels_from(result, frames)
+        points, offsets = _stack(frames)
+        result = self._search_csr(points, offsets, np.ones(len(points), dtype=np.bool_))
+        return self._labels_from(result, offsets)
 
-    def _labels_from(self, result: SearchResult, frames):
-        labels = []
-        for i, frame in enumerate(frames):
-            lab = np.full(len(frame), -1, dtype=np.int64)
-            if result.answered[i]:
-                lab[result.solutions[i, 0]] = self.subset_
-            labels.append(lab)
-        return labels
+    def _labels_from(self, result: SearchResult, offsets):
+        flat = np.full(offsets[-1], -1, dtype=np.int64)
+        answered = np.flatnonzero(result.answered)
+        flat[(result.solutions[answered, 0] + offsets[answered, None]).reshape(-1)] = np.tile(self.subset_, answered.size)
+        return [flat[offsets[i] : offsets[i + 1]].copy() for i in range(len(offsets) - 1)]

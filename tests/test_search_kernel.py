@@ -116,3 +116,65 @@ def test_batch_equals_frame_by_frame_and_handles_empty_frames():
         np.testing.assert_array_equal(sol[i], one[1])
         assert nodes[i] == one[3]
     assert n_sol[1] == 0 and n_sol[2] == 0 and nodes[1] == 0
+
+
+@given(seed=st.integers(0, 10_000), n_markers=st.integers(3, 4), at_upper=st.booleans())
+def test_candidate_windows_keep_labelings_on_the_interval_edges(seed, n_markers, at_upper):
+    """Distance and ratio windows are supersets, even for values exactly on a bound.
+
+    The intervals are built so that a reference labeling sits exactly on one
+    bound of every feature: a window computed with the wrong formula, or
+    rounded the wrong way, loses it (or other labelings near the edges).
+    """
+    rng = np.random.RandomState(seed)
+    cloud = rng.uniform(0.0, 100.0, size=(25, 3))
+    pool = build_feature_pool(n_markers, ["distance", "similarity_ratio"])
+    pick = np.sort(rng.choice(pool.n_features, size=min(8, pool.n_features), replace=False))
+    kinds, tuples = np.ascontiguousarray(pool.kinds[pick]), np.ascontiguousarray(pool.tuples[pick])
+    reference = rng.choice(25, size=n_markers, replace=False)
+    value = naive.evaluate_features_naive(cloud[reference][None], kinds, tuples, 2)[0]
+    width = rng.uniform(0.05, 0.5, size=kinds.size) * np.where(kinds == naive.DISTANCE, 100.0, 1.0)
+    lo, hi = (value - width, value) if at_upper else (value, value + width)
+    w = np.ones(kinds.size)
+    order = fit_marker_order(n_markers, tuples, w)
+    ptr, idx = closing_schedule(order, tuples)
+    anchors = np.full(n_markers, -1, dtype=np.int64)
+    for depth in range(n_markers):
+        closing = idx[ptr[depth] : ptr[depth + 1]]
+        usable = [f for f in closing if kinds[f] == 0 or (tuples[f] == order[depth]).sum() == 1]
+        if usable:
+            anchors[depth] = rng.choice(usable)
+    args = (order, ptr, idx, kinds, tuples, lo, hi, w, 2, 1.0, 10_000, 10**7)
+    ones = np.ones(len(cloud), dtype=np.bool_)
+    n_plain, plain, _, nodes_plain, _ = search_frame(cloud, ones, *args)
+    n_win, win, _, nodes_win, _ = search_frame(cloud, ones, *args, anchors)
+    assert n_win == n_plain
+    assert {tuple(r) for r in win[:n_win]} == {tuple(r) for r in plain[:n_plain]}
+    assert tuple(reference) in {tuple(r) for r in win[:n_win]}
+    assert nodes_win <= nodes_plain  # a window only skips candidates
+
+
+@given(seed=st.integers(0, 10_000), kind=st.integers(0, 6), scale=st.sampled_from([1e-3, 1.0, 1e3]))
+def test_search_sees_the_verifiers_values_bit_for_bit(seed, kind, scale):
+    """The search computes every kind from its distance table; the bits must be feature_value's.
+
+    Every feature of the kind over 5 markers gets a zero-width interval at
+    the value the verifier's kernel gives for a reference labeling: one
+    differing bit in the search and the reference is rejected.
+    """
+    from sklearn_mocap._kernels.geometry import KIND_NAMES, evaluate_features
+
+    rng = np.random.RandomState(seed)
+    pool = build_feature_pool(5, [KIND_NAMES[kind]])
+    kinds, tuples = np.ascontiguousarray(pool.kinds), np.ascontiguousarray(pool.tuples)
+    order = rng.permutation(5).astype(np.int64)
+    ptr, idx = closing_schedule(order, tuples)
+    for _ in range(10):
+        cloud = rng.normal(scale=scale, size=(7, 3))
+        reference = rng.permutation(7)[:5]
+        value = evaluate_features(np.ascontiguousarray(cloud[reference][None]), kinds, tuples, 2)[0]
+        n_sol, sol, *_ = search_frame(
+            cloud, np.ones(7, np.bool_), order, ptr, idx, kinds, tuples, value, value.copy(), np.ones(kinds.size),
+            2, 1.0, 100, 10**6,
+        )
+        assert tuple(reference) in {tuple(r) for r in sol[:n_sol]}

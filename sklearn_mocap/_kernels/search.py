@@ -22,15 +22,16 @@ reject most per unit of cost first.
 
 Cost model
 ----------
-Every pairwise distance of a frame is computed once, into a table that
-distances, similarity ratios and elevations read (the table holds exactly
-the bits :func:`~sklearn_mocap._kernels.geometry.segment_length` computes,
-so a correctly labeled frame gets the very values its verifier learned
-from). A candidate point at a depth costs one node and the checks up to the
-first fatal rejection, nothing else: the assignment is only committed
-(point marked used, next depth entered) when every check passes. Batches run
-in chunks of frames that share one workspace, so nothing is allocated per
-frame.
+Every pairwise distance of a frame is computed once, into a table from
+which every kind takes its lengths (no square root per check). The table
+holds exactly the bits :func:`~sklearn_mocap._kernels.geometry.segment_length`
+computes and the rest of each kind's arithmetic is the geometry kernel's,
+operation for operation, so a correctly labeled frame gets the very values
+its verifier learned from (tested bit for bit). A candidate point at a
+depth costs one node and the checks up to the first fatal rejection,
+nothing else: the assignment is only committed (point marked used, next
+depth entered) when every check passes. Batches run in chunks of frames
+that share one workspace, so nothing is allocated per frame.
 
 Candidate windows
 -----------------
@@ -48,12 +49,24 @@ the points that pass the anchor (ratio windows are widened by a relative
 inside it, and it is used only when a rejection by the anchor alone would
 be fatal (always with ``min_score=1``): anchors change the nodes visited
 and the order in which solutions are found, never the set of solutions.
+(Windows on the height of the new point, from height differences, were
+measured too: 3 % fewer nodes, no faster.)
 """
 
 import numpy as np
 from numba import njit, prange
 
-from .geometry import DISTANCE, ELEVATION, EPS, SIMILARITY_RATIO, feature_value, ratio_of_lengths
+from .geometry import (
+    ANGLE,
+    DISTANCE,
+    ELEVATION,
+    EPS,
+    HEIGHT_DIFFERENCE,
+    HORIZONTAL_CHIRALITY,
+    SIGNED_VOLUME,
+    SIMILARITY_RATIO,
+    ratio_of_lengths,
+)
 
 #: Status codes of a searched frame.
 SEARCH_DONE = 0
@@ -92,8 +105,9 @@ def _fill_distances(cloud, flat):
 
 @njit(cache=True, inline="always")
 def _value(kind, cloud, dist, n, i0, i1, i2, i3, axis):
-    # Kinds built from lengths read the per-frame table; the others need
-    # coordinates and go through the shared geometry kernel.
+    # Every length comes from the per-frame table: the same bits as the
+    # geometry kernel's segment_length (see _fill_distances), in the same
+    # expressions as there, so each kind gives feature_value's value exactly.
     if kind == DISTANCE:
         return dist[i0 * n + i1]
     if kind == SIMILARITY_RATIO:
@@ -103,7 +117,56 @@ def _value(kind, cloud, dist, n, i0, i1, i2, i3, axis):
         if length < EPS:
             return np.nan
         return (cloud[i0, axis] - cloud[i1, axis]) / length
-    return feature_value(kind, cloud, i0, i1, i2, i3, axis)
+    if kind == ANGLE:
+        lu = dist[i0 * n + i1]
+        lw = dist[i0 * n + i2]
+        if lu < EPS or lw < EPS:
+            return np.nan
+        ux = cloud[i1, 0] - cloud[i0, 0]
+        uy = cloud[i1, 1] - cloud[i0, 1]
+        uz = cloud[i1, 2] - cloud[i0, 2]
+        wx = cloud[i2, 0] - cloud[i0, 0]
+        wy = cloud[i2, 1] - cloud[i0, 1]
+        wz = cloud[i2, 2] - cloud[i0, 2]
+        c = (ux * wx + uy * wy + uz * wz) / (lu * lw)
+        # Rounding can push |cosine| past 1 for (anti)parallel segments.
+        if c > 1.0:
+            c = 1.0
+        elif c < -1.0:
+            c = -1.0
+        return np.arccos(c)
+    if kind == HORIZONTAL_CHIRALITY:
+        lu = dist[i0 * n + i1]
+        lw = dist[i0 * n + i2]
+        if lu < EPS or lw < EPS:
+            return np.nan
+        h1 = (axis + 1) % 3
+        h2 = (axis + 2) % 3
+        u1 = cloud[i1, h1] - cloud[i0, h1]
+        u2 = cloud[i1, h2] - cloud[i0, h2]
+        w1 = cloud[i2, h1] - cloud[i0, h1]
+        w2 = cloud[i2, h2] - cloud[i0, h2]
+        return (u1 * w2 - u2 * w1) / (lu * lw)
+    if kind == SIGNED_VOLUME:
+        lu = dist[i0 * n + i1]
+        lv = dist[i0 * n + i2]
+        lw = dist[i0 * n + i3]
+        if lu < EPS or lv < EPS or lw < EPS:
+            return np.nan
+        ux = cloud[i1, 0] - cloud[i0, 0]
+        uy = cloud[i1, 1] - cloud[i0, 1]
+        uz = cloud[i1, 2] - cloud[i0, 2]
+        vx = cloud[i2, 0] - cloud[i0, 0]
+        vy = cloud[i2, 1] - cloud[i0, 1]
+        vz = cloud[i2, 2] - cloud[i0, 2]
+        wx = cloud[i3, 0] - cloud[i0, 0]
+        wy = cloud[i3, 1] - cloud[i0, 1]
+        wz = cloud[i3, 2] - cloud[i0, 2]
+        det = ux * (vy * wz - vz * wy) - uy * (vx * wz - vz * wx) + uz * (vx * wy - vy * wx)
+        return det / (lu * lv * lw)
+    if kind == HEIGHT_DIFFERENCE:
+        return cloud[i0, axis] - cloud[i1, axis]
+    return np.nan
 
 
 @njit(cache=True)
@@ -305,21 +368,14 @@ def _search_into(
             ok = True
             for c in range(lo_c, hi_c):
                 f = close_idx[c]
+                if profile:
+                    evaluated[f] += 1
                 i2 = tuples[f, 2]
                 i3 = tuples[f, 3]
                 v = _value(
-                    kinds[f],
-                    cloud,
-                    dist,
-                    n_points,
-                    assign[tuples[f, 0]],
-                    assign[tuples[f, 1]],
-                    assign[i2] if i2 >= 0 else -1,
-                    assign[i3] if i3 >= 0 else -1,
-                    axis,
+                    kinds[f], cloud, dist, n_points, assign[tuples[f, 0]], assign[tuples[f, 1]],
+                    assign[i2] if i2 >= 0 else -1, assign[i3] if i3 >= 0 else -1, axis,
                 )
-                if profile:
-                    evaluated[f] += 1
                 if not (v >= lower[f] and v <= upper[f]):
                     lost += weights[f]
                     if profile:
@@ -505,10 +561,16 @@ def search_batch(
 
 
 @njit(cache=True)
-def _extend_one(cloud, partial, marker, features, kinds, tuples, lower, upper, weights, axis, base, allowed_reject, dist, used, assign, out_points, out_lost):
+def _extend_one(
+    cloud, partial, marker, features, kinds, tuples, lower, upper, weights, axis, base, allowed_reject,
+    dist, used, assign, out_points, out_lost, passes,
+):
     # Points that may take ``marker`` after the partial labeling ``partial``:
     # written to out_points / out_lost when they are non-empty, counted always.
+    # The first passes.shape[0] features are evaluated on every point and
+    # passes[c] counts the points that features[c] accepts on its own.
     n_points = cloud.shape[0]
+    n_counted = passes.shape[0]
     for m in range(partial.shape[0]):
         assign[m] = partial[m]
     for p in range(n_points):
@@ -531,11 +593,15 @@ def _extend_one(cloud, partial, marker, features, kinds, tuples, lower, upper, w
                 kinds[f], cloud, dist, n_points, assign[tuples[f, 0]], assign[tuples[f, 1]],
                 assign[i2] if i2 >= 0 else -1, assign[i3] if i3 >= 0 else -1, axis,
             )
-            if not (v >= lower[f] and v <= upper[f]):
+            if v >= lower[f] and v <= upper[f]:
+                if c < n_counted:
+                    passes[c] += 1
+            else:
                 lost += weights[f]
                 if lost > allowed_reject:
                     ok = False
-                    break
+                    if c + 1 >= n_counted:
+                        break
         if ok:
             if out_points.shape[0] > 0:
                 out_points[count] = p
@@ -547,7 +613,7 @@ def _extend_one(cloud, partial, marker, features, kinds, tuples, lower, upper, w
 @njit(cache=True)
 def extend_partial_labelings(
     points, offsets, frame_of, partial, lost, marker, features, kinds, tuples, lower, upper, weights, axis,
-    allowed_reject, materialize,
+    allowed_reject, materialize, n_counted=0,
 ):
     """Extend partial labelings by one marker, keeping the extensions that pass its checks.
 
@@ -578,11 +644,19 @@ def extend_partial_labelings(
         as in the search).
     materialize : bool
         Also return the surviving extensions (else only their counts).
+    n_counted : int, default=0
+        For the first ``n_counted`` features, also count the candidate
+        points each accepts on its own (they are evaluated on every
+        candidate): what a candidate window built on it would leave to try.
 
     Returns
     -------
     counts : ndarray of shape (n_partial,), int64
         Surviving extensions of every partial labeling.
+    passes : ndarray of shape (n_counted,), int64
+        Candidates each of the first ``n_counted`` features accepts.
+    candidates : int
+        Candidate points tried over all partial labelings.
     frame_of, partial, lost : ndarray
         The extensions, in the order of their parents and then of the new
         point (empty unless ``materialize``).
@@ -597,6 +671,8 @@ def extend_partial_labelings(
     dist = np.empty(largest * largest)
     used = np.empty(largest, dtype=np.bool_)
     assign = np.empty(n_markers, dtype=np.int64)
+    passes = np.zeros(n_counted, dtype=np.int64)
+    candidates = 0
     new_points = np.empty(largest if materialize else 0, dtype=np.int64)
     lost_of = np.empty(largest if materialize else 0)
     # Materialized extensions, grown by doubling.
@@ -613,9 +689,13 @@ def extend_partial_labelings(
             frame = i
         k = _extend_one(
             cloud, partial[r], marker, features, kinds, tuples, lower, upper, weights, axis, lost[r],
-            allowed_reject, dist, used, assign, new_points, lost_of,
+            allowed_reject, dist, used, assign, new_points, lost_of, passes,
         )
         counts[r] = k
+        candidates += cloud.shape[0]
+        for m in range(n_markers):
+            if partial[r, m] >= 0:
+                candidates -= 1
         if not materialize:
             continue
         if total + k > new_frame.shape[0]:
@@ -634,7 +714,7 @@ def extend_partial_labelings(
             new_partial[total, marker] = new_points[j]
             new_lost[total] = lost_of[j]
             total += 1
-    return counts, new_frame[:total].copy(), new_partial[:total].copy(), new_lost[:total].copy()
+    return counts, passes, candidates, new_frame[:total].copy(), new_partial[:total].copy(), new_lost[:total].copy()
 
 
 @njit(cache=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numbers
 import time
+import warnings
 import zlib
 
 import numpy as np
@@ -43,7 +44,11 @@ def _evaluate_subset(evidence, template, solver_params, subset, seed, mining, va
     answer_rate = 0.0
     if len(subset) >= 2:
         solver = PartialSolver(verifier=template, markers=evidence.model, subset=list(subset), **solver_params)
-        solver._fit_from_evidence(evidence, template, seed, mining)
+        with warnings.catch_warnings():
+            # A candidate whose verifier cannot reach its target is the normal case
+            # of a search; its hit rates say so, a warning per candidate would not.
+            warnings.simplefilter("ignore", UserWarning)
+            solver._fit_from_evidence(evidence, template, seed, mining)
         if solver.verifier_.feature_kinds_.size:
             points, offsets, truth = validation
             result = solver._search_csr(points, offsets, np.ones(len(points), dtype=np.bool_))

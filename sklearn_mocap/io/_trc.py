@@ -250,7 +250,7 @@ def write_trc(
     >>> from sklearn_mocap.io import write_trc
     >>> path = os.path.join(tempfile.mkdtemp(), "walk.trc")
     >>> write_trc(path, np.zeros((3, 2, 3)), ["LASI", "RASI"], rate=100, precision=2)
-    >>> open(path).read().splitlines()[3].split("\\t")
+    >>> Path(path).read_text().splitlines()[3].split("\\t")
     ['Frame#', 'Time', 'LASI', '', '', 'RASI', '', '']
     """
     if isinstance(X, Capture):

@@ -1,0 +1,285 @@
+"""PartialSolver: invariances, ghosts, occlusions, bounds, edge cases and errors.
+
+Fast (one small solver is fitted per module and shared); the real-data test
+uses a few people of gait-mcgill and skips where the captures are absent.
+"""
+
+import pickle
+import warnings
+
+import numpy as np
+import pytest
+from sklearn.base import clone
+
+from sklearn_mocap._kernels.search import search_frame
+from sklearn_mocap.datasets import load_gait, make_synthetic_gait
+from sklearn_mocap.frames import markers_to_frames
+from sklearn_mocap.simulation import add_ghosts, occlude, random_rigid_motion
+from sklearn_mocap.solver import PartialSolver, closing_schedule, fit_search_order
+from sklearn_mocap.verifier import GeometricAdaBoostVerifier
+
+
+def _verifier(**params):
+    return GeometricAdaBoostVerifier(**{"feature_kinds": "all", "target_false_acceptance": 1e-4, "max_features": 600, **params})
+
+
+@pytest.fixture(scope="module")
+def people():
+    return make_synthetic_gait(n_people=3, n_frames_per_person=240, noise=1.0, random_state=0)
+
+
+@pytest.fixture(scope="module")
+def split(people):
+    """First walk of every person to fit, second walk to test.
+
+    New people are the real-data test's job: three synthetic people of very
+    different proportions are too few to carry over to a fourth.
+    """
+    test = np.char.endswith(np.asarray(people.trials, dtype=str), "walk-02")
+    return ~test, test
+
+
+@pytest.fixture(scope="module")
+def solver(people, split):
+    """The full 15-marker solver."""
+    train, _ = split
+    model = PartialSolver(verifier=_verifier(), n_mining_frames=200, random_state=0)
+    return model.fit(people.marker_arrays[train], groups=np.asarray(people.groups)[train])
+
+
+@pytest.fixture(scope="module")
+def held_out(people, split):
+    """Complete frames of walks the solver never saw, shuffled, with their labels."""
+    _, test = split
+    arrays = people.marker_arrays[test][::6]
+    assert len(arrays) >= 30
+    return markers_to_frames(arrays, random_state=1)
+
+
+def _exactly_right(labels, truth):
+    return np.array([np.array_equal(lab, t) for lab, t in zip(labels, truth)])
+
+
+def test_labels_complete_frames_of_new_walks(solver, held_out):
+    frames, truth = held_out
+    right = _exactly_right(solver.predict(frames), truth)
+    answered = np.array([(lab >= 0).any() for lab in solver.predict(frames)])
+    assert right.mean() >= 0.95
+    assert (answered & ~right).sum() == 0
+
+
+def test_point_order_rotation_and_translation_do_not_change_the_labeling(solver, held_out):
+    frames, _ = held_out
+    base = solver.predict(frames)
+    assert np.mean([(lab >= 0).any() for lab in base]) > 0.9  # something to compare
+    rng = np.random.RandomState(3)
+    perms = [rng.permutation(len(f)) for f in frames]
+    shuffled = solver.predict([f[p] for f, p in zip(frames, perms)])
+    for lab, p, got in zip(base, perms, shuffled):
+        np.testing.assert_array_equal(got, lab[p])
+    moved = random_rigid_motion(frames, vertical_axis=2, random_state=4, max_translation=3000.0)
+    for lab, got in zip(base, solver.predict(moved)):
+        np.testing.assert_array_equal(got, lab)
+
+
+def test_volume_ghosts_do_not_change_a_correct_labeling(solver, held_out):
+    frames, truth = held_out
+    right = _exactly_right(solver.predict(frames), truth)
+    ghosts, ghost_truth = add_ghosts(frames, truth, 3, mode="volume", random_state=5)
+    labels = solver.predict(ghosts)
+    kept = _exactly_right(labels, ghost_truth)
+    answered = np.array([(lab >= 0).any() for lab in labels])
+    assert kept[right].mean() >= 0.9
+    assert (answered & ~kept).sum() == 0  # a ghost never gets a marker's label here
+    assert all((lab[t < 0] == -1).all() for lab, t in zip(labels, ghost_truth))
+
+
+def test_random_cloud_stops_at_the_node_budget():
+    rng = np.random.RandomState(0)
+    data = make_synthetic_gait(n_people=2, n_frames_per_person=60, random_state=0)
+    loose = GeometricAdaBoostVerifier(feature_kinds="all", tolerance=50.0, max_features=5)
+    model = PartialSolver(verifier=loose, subset=["LASI", "RASI", "SACR", "LTHI", "RTHI", "LKNE"],
+                          n_mining_rounds=0, node_budget=20_000, random_state=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # so loose that it cannot reach its target
+        model.fit(data.marker_arrays)
+    cloud = rng.uniform(-1000.0, 1000.0, size=(500, 3))
+    result = model.search([cloud])
+    assert result.budget_exceeded.tolist() == [True]
+    assert result.nodes[0] == 20_001
+    assert not result.answered[0]
+    assert (model.predict([cloud])[0] == -1).all()
+
+
+def test_empty_and_too_small_frames_give_empty_labelings(solver, held_out):
+    frames, _ = held_out
+    inputs = [np.empty((0, 3)), frames[0][:3], frames[0], np.zeros((0, 3))]
+    labels = solver.predict(inputs)
+    assert [lab.shape for lab in labels] == [(0,), (3,), (len(frames[0]),), (0,)]
+    assert (labels[1] == -1).all()
+    assert solver.predict([]) == []
+    result = solver.search([np.empty((0, 3))])
+    assert result.n_solutions.tolist() == [0] and result.nodes.tolist() == [0]
+
+
+def test_n_jobs_does_not_change_the_result(solver, held_out):
+    frames, _ = held_out
+    frames = frames * 4  # several chunks of frames, so that two threads share the work
+    one = pickle.loads(pickle.dumps(solver)).set_params(n_jobs=1)
+    two = pickle.loads(pickle.dumps(solver)).set_params(n_jobs=2)
+    a, b = one.search(frames), two.search(frames)
+    for field in ("n_solutions", "solutions", "scores", "nodes", "budget_exceeded"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+
+
+def test_fit_does_not_depend_on_n_jobs(people, split):
+    train, _ = split
+    params = dict(verifier=_verifier(max_features=60), subset=["LASI", "RASI", "SACR", "LTHI", "RTHI"],
+                  n_mining_frames=100, random_state=0)
+    a = PartialSolver(n_jobs=1, **params).fit(people.marker_arrays[train])
+    b = PartialSolver(n_jobs=2, **params).fit(people.marker_arrays[train])
+    np.testing.assert_array_equal(a.order_, b.order_)
+    np.testing.assert_array_equal(a.close_idx_, b.close_idx_)
+    np.testing.assert_array_equal(a.verifier_.selected_features_, b.verifier_.selected_features_)
+
+
+def test_clone_and_pickle_round_trip(solver, people, split, held_out):
+    frames, _ = held_out
+    train, _ = split
+    restored = pickle.loads(pickle.dumps(solver))
+    for got, want in zip(restored.predict(frames), solver.predict(frames)):
+        np.testing.assert_array_equal(got, want)
+    # A clone is unfitted with the same parameters; refitting reproduces the fit.
+    small = PartialSolver(verifier=_verifier(max_features=60), subset=["LASI", "RASI", "SACR", "LTHI"],
+                          n_mining_frames=100, random_state=0).fit(people.marker_arrays[train])
+    twin = clone(small)
+    assert not hasattr(twin, "verifier_")
+    twin.fit(people.marker_arrays[train])
+    for got, want in zip(twin.predict(frames), small.predict(frames)):
+        np.testing.assert_array_equal(got, want)
+
+
+def _height_solver():
+    """A hand-made two-marker solver: A is 40 to 60 mm above B, nothing else."""
+    rng = np.random.RandomState(0)
+    train = np.zeros((20, 2, 3))
+    train[:, 0, 2] = 50.0
+    train[:, 1, 0] = 30.0
+    train += rng.normal(scale=1.0, size=train.shape)
+    model = PartialSolver(verifier=_verifier(feature_kinds=["height_difference"]), markers=["A", "B"],
+                          n_mining_rounds=0, random_state=0).fit(train)
+    v = model.verifier_
+    v.feature_kinds_ = np.array([1], dtype=np.int64)  # height difference A_z - B_z
+    v.feature_markers_ = np.array([[0, 1, -1, -1]], dtype=np.int64)
+    v.feature_lower_, v.feature_upper_ = np.array([40.0]), np.array([60.0])
+    v.feature_weights_ = np.array([1.0])
+    model.order_ = np.array([0, 1], dtype=np.int64)
+    model.close_ptr_, model.close_idx_ = closing_schedule(model.order_, v.feature_markers_)
+    model.anchors_ = np.array([-1, -1], dtype=np.int64)
+    return model
+
+
+def test_measure_hit_rates_by_hand():
+    model = _height_solver()
+    right = np.array([[0.0, 0, 50], [10.0, 0, 0]])  # A = point 0, B = point 1
+    # Answered as (A=0, B=1) as well, but its truth says the points are the other way round.
+    wrong = np.array([[0.0, 0, 55], [0.0, 20, 5]])
+    ambiguous = np.array([[0.0, 0, 50], [10.0, 0, 0], [0.0, 10, 0]])  # B could be point 1 or 2
+    rejected = np.array([[0.0, 0, 0], [10.0, 0, 0]])  # no height difference at all
+    frames = [right, wrong, ambiguous, rejected]
+    truth = [[0, 1], [1, 0], [0, 1, -1], [0, 1]]
+    result = model.search(frames)
+    assert result.n_solutions.tolist() == [1, 1, 2, 0]
+    assert result.answered.tolist() == [True, True, False, False]
+    np.testing.assert_array_equal(model.measure_hit_rates(frames, truth), [0.5, 0.5])
+    assert model.n_answers_ == 2 and model.answer_rate_ == 0.5
+    np.testing.assert_array_equal(model.measure_hit_rates(frames[:1] + frames[2:], truth[:1] + truth[2:]), [1.0, 1.0])
+    assert np.isnan(model.measure_hit_rates(frames, truth, min_answers=3)).all()
+    assert [lab.tolist() for lab in model.predict(frames)] == [[0, 1], [0, 1], [-1, -1, -1], [-1, -1]]
+
+
+@pytest.mark.parametrize(
+    "subset, match",
+    [(["LASI", "NOPE"], "Unknown marker name 'NOPE'"), (["LASI", "RASI", "LASI"], "repeats a marker"),
+     ([0, 15], "indices must lie in 0..14"), ([], "at least two markers"), (["LASI"], "at least two markers"), (["LASI", 1], "names or indices")],
+)
+def test_bad_subsets_are_clear_errors(people, subset, match):
+    with pytest.raises(ValueError, match=match):
+        PartialSolver(subset=subset, n_mining_rounds=0).fit(people.marker_arrays[:50])
+
+
+def test_bad_frames_are_clear_errors(solver, people):
+    with pytest.raises(ValueError, match=r"must have shape \(n_points, 3\)"):
+        solver.predict([np.zeros((5, 2))])
+    with pytest.raises(ValueError, match="non-finite"):
+        solver.predict([np.full((15, 3), np.nan)])
+    with pytest.raises(ValueError, match="one flag per point"):
+        solver.search([np.zeros((4, 3))], candidates=[np.ones(3, dtype=bool)])
+    with pytest.raises(ValueError):
+        PartialSolver(n_mining_rounds=0).fit(people.marker_arrays[:, :10])  # 10 markers for a 15-marker model
+    with pytest.raises(ValueError, match="groups"):
+        PartialSolver(n_mining_rounds=0).fit(people.marker_arrays[:50], groups=np.zeros(49))
+
+
+def test_search_order_only_changes_speed(solver, held_out):
+    """The measured order, check order and windows give the solutions of a plain search."""
+    frames, _ = held_out
+    frames, _ = add_ghosts(frames[:15], held_out[1][:15], 2, mode="near", random_state=6)  # some ambiguity
+    v = solver.verifier_
+    plain = np.arange(15, dtype=np.int64)
+    ptr, idx = closing_schedule(plain, v.feature_markers_)
+    fitted = solver.set_params().search(frames)
+    for i, frame in enumerate(frames):
+        n_sol, sol, *_ = search_frame(
+            frame, np.ones(len(frame), np.bool_), plain, ptr, idx, v.feature_kinds_, v.feature_markers_,
+            v.feature_lower_, v.feature_upper_, v.feature_weights_, 2, 1.0, 1000, 10**7,
+        )
+        assert n_sol == fitted.n_solutions[i]
+        if n_sol == 1:
+            np.testing.assert_array_equal(sol[0], fitted.solutions[i, 0])
+    assert (fitted.n_solutions > 1).any() and (fitted.n_solutions == 1).any()
+
+
+def test_fit_search_order_is_a_permutation_with_a_complete_schedule(solver, people):
+    from sklearn_mocap.frames import frames_to_csr
+
+    sample = frames_to_csr(people.frames[:40])
+    order, ptr, idx, anchors = fit_search_order(solver.verifier_, *sample, n_starts=3)
+    assert sorted(order.tolist()) == list(range(15))
+    # The default, one start, is a permutation as well.
+    assert sorted(fit_search_order(solver.verifier_, *sample)[0].tolist()) == list(range(15))
+    assert sorted(idx.tolist()) == list(range(len(solver.verifier_.feature_kinds_)))
+    assert ptr[0] == 0 and ptr[-1] == len(idx) and np.all(np.diff(ptr) >= 0)
+    kinds = solver.verifier_.feature_kinds_
+    for depth, f in enumerate(anchors):
+        if f >= 0:
+            assert kinds[f] in (0, 5) and f in idx[ptr[depth] : ptr[depth + 1]]
+
+
+@pytest.mark.real_data
+def test_real_frames_missing_a_marker_rarely_get_a_wrong_answer(gait_mcgill):
+    people = ["HC030A", "HC032A", "HC033A", "HC038A", "HC039A", "HC050A"]
+    data = load_gait(gait_mcgill, subjects=people + ["HC036A"])
+    groups = np.asarray(data.groups)
+    complete = ~np.isnan(data.marker_arrays[:, :, 0]).any(axis=1)
+    train = (groups != "HC036A") & complete
+    test = (groups == "HC036A") & complete
+    model = PartialSolver(verifier=_verifier(), n_mining_frames=300, random_state=0)
+    model.fit(data.marker_arrays[train][::2], groups=groups[train][::2])
+    arrays = data.marker_arrays[test][::2]
+    assert len(arrays) >= 150
+    # Complete frames of the person the solver never saw: it works on them.
+    frames, truth = markers_to_frames(arrays, random_state=0)
+    assert _exactly_right(model.predict(frames), truth).mean() >= 0.95
+    # One of its markers missing and three stray points in the cloud: the
+    # search may put a stray point in the gap, and it does when one lands
+    # where the marker would be (measured: 2 frames in 201). Most frames
+    # must get no answer.
+    missing = occlude(arrays, 1, random_state=1)
+    frames, truth = markers_to_frames(missing, random_state=2)
+    frames, truth = add_ghosts(frames, truth, 3, mode="volume", random_state=3)
+    labels = model.predict(frames)
+    answered = np.array([(lab >= 0).any() for lab in labels])
+    wrong = answered & ~_exactly_right(labels, truth)
+    assert wrong.mean() <= 0.03
+    assert (~answered).mean() >= 0.95
