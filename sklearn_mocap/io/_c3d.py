@@ -69,7 +69,7 @@ import numpy as np
 
 from ..frames import check_frames, check_labels, check_marker_arrays
 from ..markers import get_marker_model
-from ._capture import Capture, _atomic_target, _check_on_missing, _units_scale
+from ._capture import Capture, _atomic_target, _check_on_missing, _clouds, _units_scale
 
 __all__ = ["C3DReadError", "read_c3d", "write_c3d"]
 
@@ -481,12 +481,7 @@ def read_c3d(
     sub_coords = coords[:, physical] * units_scale
     sub_present = present[:, physical]
     sub_label = traj_label[physical]
-    frames, labels, point_traj = [], [], []
-    for f in range(n_frames):
-        idx = np.flatnonzero(sub_present[f])
-        frames.append(np.ascontiguousarray(sub_coords[f, idx]))
-        labels.append(sub_label[idx])
-        point_traj.append(idx.astype(np.int64))
+    frames, labels, point_traj = _clouds(sub_coords, sub_present, sub_label)
 
     return Capture(
         marker_arrays=marker_arrays,

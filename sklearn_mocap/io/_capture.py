@@ -31,6 +31,22 @@ def _units_scale(units, source) -> float:
     return _TO_MM[key]
 
 
+def _clouds(coords, present, trajectory_label):
+    """Per-frame clouds from trajectories: the present points, their labels and trajectory indices.
+
+    ``coords`` is ``(n_frames, n_trajectories, 3)``, ``present`` the
+    ``(n_frames, n_trajectories)`` mask, ``trajectory_label`` the model
+    marker index of every trajectory (``-1`` for no model marker).
+    """
+    frames, labels, point_trajectory = [], [], []
+    for f in range(coords.shape[0]):
+        idx = np.flatnonzero(present[f])
+        frames.append(np.ascontiguousarray(coords[f, idx]))
+        labels.append(trajectory_label[idx])
+        point_trajectory.append(idx.astype(np.int64))
+    return frames, labels, point_trajectory
+
+
 def _check_on_missing(on_missing) -> str:
     if on_missing not in ("raise", "ignore"):
         raise ValueError(f"on_missing must be 'raise' or 'ignore'; got {on_missing!r}.")

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..frames import check_marker_arrays
 from ..markers import get_marker_model
-from ._capture import Capture, _atomic_target, _check_on_missing, _units_scale
+from ._capture import Capture, _atomic_target, _check_on_missing, _clouds, _units_scale
 
 __all__ = ["TRCReadError", "read_trc", "write_trc"]
 
@@ -187,12 +187,7 @@ def read_trc(path, markers="helen-hayes", vertical_axis=None, *, on_missing="rai
         if n in position:
             column_label[position[n]] = j
             marker_arrays[:, j] = coords[:, position[n]]
-    frames, labels, point_traj = [], [], []
-    for f in range(n_frames):
-        idx = np.flatnonzero(present[f])
-        frames.append(np.ascontiguousarray(coords[f, idx]))
-        labels.append(column_label[idx])
-        point_traj.append(idx.astype(np.int64))
+    frames, labels, point_traj = _clouds(coords, present, column_label)
     return Capture(
         marker_arrays=marker_arrays,
         model=model,
