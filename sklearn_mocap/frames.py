@@ -367,8 +367,11 @@ def frames_to_markers(frames, labels, n_markers: int):
     return out, unlabeled
 
 
-def frames_to_csr(frames):
+def frames_to_csr(frames, *, check=True):
     """Stack frames into CSR form ``(points (N, 3), offsets (n_frames + 1,))``.
+
+    ``check=False`` skips validation, for frames that already come from
+    :func:`check_frames` (estimators validate once, then stack).
 
     Examples
     --------
@@ -378,7 +381,8 @@ def frames_to_csr(frames):
     >>> points.shape, offsets.tolist()
     ((3, 3), [0, 2, 2, 3])
     """
-    frames = check_frames(frames)
+    if check:
+        frames = check_frames(frames)
     sizes = np.array([len(f) for f in frames], dtype=np.int64)
     offsets = np.zeros(len(frames) + 1, dtype=np.int64)
     np.cumsum(sizes, out=offsets[1:])

@@ -26,9 +26,11 @@ from ._kernels.search import (
     profile_checks,
     search_batch,
 )
-from .frames import check_frames, check_labels, frames_to_csr
+from .frames import check_frames, check_labels, check_marker_arrays, frames_to_csr
 from .markers import MarkerModel, get_marker_model
+from .simulation import simulate_frames
 from .utils import numba_threads
+from .verifier import GeometricAdaBoostVerifier, make_verifier_table
 
 __all__ = ["PartialSolver", "SearchResult", "closing_schedule", "fit_marker_order", "fit_search_order"]
 
@@ -410,8 +412,6 @@ def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0):
     Every frame gets 0..``n_occlusions`` markers removed and 0..``n_ghosts``
     stray points ("volume" ghosts) added, uniformly.
     """
-    from .simulation import simulate_frames
-
     usable = np.flatnonzero((~np.isnan(marker_arrays[:, :, 0])).sum(axis=1) >= 2)
     pick = usable if usable.size <= n_frames else np.sort(rng.choice(usable, n_frames, replace=False))
     k = rng.randint(0, n_occlusions + 1, size=pick.size)
@@ -425,19 +425,8 @@ def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0):
     return points, offsets, truth
 
 
-def _stack(frames):
-    """CSR ``(points, offsets)`` of frames already checked by :func:`check_frames` (no second check)."""
-    sizes = np.fromiter((len(f) for f in frames), dtype=np.int64, count=len(frames))
-    offsets = np.zeros(len(frames) + 1, dtype=np.int64)
-    np.cumsum(sizes, out=offsets[1:])
-    points = np.concatenate(frames) if len(frames) else np.empty((0, 3))
-    return np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3), offsets
-
-
 def _default_verifier():
     """The verifier used when ``verifier=None`` (see the class docstring for the measurement)."""
-    from .verifier import GeometricAdaBoostVerifier
-
     return GeometricAdaBoostVerifier(
         feature_kinds="all", tolerance=1.5, target_false_acceptance=1e-4, max_features=600
     )
@@ -629,9 +618,6 @@ class PartialSolver(BaseEstimator):
         -------
         self : PartialSolver
         """
-        from .frames import check_marker_arrays
-        from .verifier import make_verifier_table
-
         self.model_ = get_marker_model(self.markers, self.vertical_axis)
         marker_arrays = check_marker_arrays(X, self.model_.n_markers)
         self.subset_ = _check_subset(self.subset, self.model_)
@@ -736,7 +722,7 @@ class PartialSolver(BaseEstimator):
         check_is_fitted(self)
         frames, mask = check_frames(frames, return_mask=True)
         labels = check_labels(labels, frames, self.model_.n_markers, marker_names=self.model_.names, mask=mask)
-        points, offsets = _stack(frames)
+        points, offsets = frames_to_csr(frames, check=False)
         result = self._search_csr(points, offsets, np.ones(len(points), dtype=np.bool_))
         truth = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
         self.hit_rates_ = self._hit_rates_from(result, offsets, truth, min_answers)
@@ -789,7 +775,7 @@ class PartialSolver(BaseEstimator):
         """
         check_is_fitted(self)
         frames = check_frames(frames)
-        points, offsets = _stack(frames)
+        points, offsets = frames_to_csr(frames, check=False)
         if candidates is None:
             mask = np.ones(len(points), dtype=np.bool_)
         else:
@@ -814,7 +800,7 @@ class PartialSolver(BaseEstimator):
         """
         check_is_fitted(self)
         frames = check_frames(frames)
-        points, offsets = _stack(frames)
+        points, offsets = frames_to_csr(frames, check=False)
         result = self._search_csr(points, offsets, np.ones(len(points), dtype=np.bool_))
         return self._labels_from(result, offsets)
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
-from sklearn.utils import check_random_state
+from sklearn.utils import Bunch, check_random_state
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.multiclass import check_classification_targets, type_of_target
 from sklearn.utils.validation import _check_sample_weight, check_is_fitted, validate_data
@@ -32,7 +32,9 @@ from ._kernels.boosting import (
 )
 from ._kernels.geometry import KIND_NAMES, evaluate_features
 from .features import FeaturePool, build_feature_pool
+from .frames import check_marker_arrays
 from .markers import MarkerModel, get_marker_model
+from .simulation import mirror_swap, permute_labels
 from .utils import numba_threads
 
 __all__ = ["FeatureEvidence", "GeometricAdaBoostVerifier", "make_verifier_table"]
@@ -735,11 +737,6 @@ def make_verifier_table(
     >>> X.shape, int(y.sum()), sorted(set(w[y == 0].tolist()))
     ((30, 12), 10, [2.0])
     """
-    from sklearn.utils import Bunch
-
-    from .frames import check_marker_arrays
-    from .simulation import mirror_swap, permute_labels
-
     arr = check_marker_arrays(marker_arrays)
     frame = np.flatnonzero((~np.isnan(arr[:, :, 0])).sum(axis=1) >= 2)
     if frame.size == 0:

@@ -18,6 +18,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ..frames import check_frames, check_marker_arrays, frames_to_csr
 from ..markers import MarkerModel, get_marker_model
+from ..metrics import labeling_report
 from ..simulation import simulate_frames
 from ..solver import PartialSolver, _mining_frames
 from ..verifier import GeometricAdaBoostVerifier, make_verifier_table
@@ -225,8 +226,9 @@ class PartialSolverEnsembleSearch(BaseEstimator):
         self.verbose = verbose
 
     def _targets(self, n_markers):
-        targets = np.broadcast_to(np.asarray(self.target_hit_rate, dtype=np.float64), (n_markers,)).copy() \
-            if np.ndim(self.target_hit_rate) == 0 else np.asarray(self.target_hit_rate, dtype=np.float64)
+        targets = np.asarray(self.target_hit_rate, dtype=np.float64)
+        if targets.ndim == 0:
+            targets = np.full(n_markers, float(targets))
         if targets.shape != (n_markers,):
             raise ValueError(
                 f"target_hit_rate must be one number or one per marker ({n_markers}); got shape {targets.shape}."
@@ -389,16 +391,14 @@ class PartialSolverEnsembleSearch(BaseEstimator):
         }
 
     def _coverage(self, validation):
-        from ..metrics import labeling_report
-
         n = self.model_.n_markers
         n_solvers = np.zeros(n, dtype=np.int64)
         best = np.full(n, np.nan)
         for solver in self.solvers_:
-            for j, trusted in zip(solver.subset_, solver.trusted_):
+            for j, trusted, rate in zip(solver.subset_, solver.trusted_, solver.hit_rates_):
                 if trusted:
                     n_solvers[j] += 1
-                    best[j] = np.nanmax([best[j], solver.hit_rates_[list(solver.subset_).index(j)]])
+                    best[j] = np.nanmax([best[j], rate])
         points, offsets, truth = validation
         pred = self._predict_csr(points, offsets)[0]
         true_rows = [truth[offsets[i] : offsets[i + 1]] for i in range(len(offsets) - 1)]
@@ -447,7 +447,7 @@ class PartialSolverEnsembleSearch(BaseEstimator):
         """
         check_is_fitted(self)
         frames = check_frames(X)
-        points, offsets = frames_to_csr(frames)
+        points, offsets = frames_to_csr(frames, check=False)
         if not frames:
             return ([], [], []) if return_evidence else []
         labels, n_agree, best = self._predict_csr(points, offsets)

@@ -148,7 +148,10 @@ class GreedyBottomUp(BaseSearchStrategy):
 
 def _best_parents(results, max_children, n_markers):
     """The parents whose extensions fit ``max_children``, best mean hit rate first."""
-    score = [np.nan_to_num(np.nanmean(r.hit_rates[list(r.subset)]) if np.isfinite(r.hit_rates[list(r.subset)]).any() else 0.0) for r in results]
+    score = []
+    for r in results:
+        rates = r.hit_rates[list(r.subset)]
+        score.append(float(np.nanmean(rates)) if np.isfinite(rates).any() else 0.0)
     order = np.argsort(score, kind="stable")[::-1]
     kept, n_children = [], 0
     for k in order:
