@@ -5,11 +5,13 @@ labeling of human motion markers in the presence of occlusions"
 (Neurocomputing 353, 2019): geometric weak classifiers selected by a tailored
 AdaBoost (:class:`GeometricAdaBoostVerifier`), a tree-search solver
 (:class:`PartialSolver`), and partial solvers merged through a labeling matrix
-(:class:`PartialSolverEnsembleSearch`). The data model is described in
-:mod:`sklearn_mocap.frames`.
+(:class:`PartialSolverEnsembleSearch`), chained with a completion pass in the
+transformer users call, :class:`MarkerLabeler`. The data model is described
+in :mod:`sklearn_mocap.frames`.
 """
 
 from .ensemble import PartialSolverEnsembleSearch
+from .labeler import MarkerLabeler
 from .markers import HELEN_HAYES, MarkerModel, get_marker_model
 from .solver import PartialSolver
 from .verifier import GeometricAdaBoostVerifier
@@ -19,6 +21,7 @@ __version__ = "0.1.0.dev0"
 __all__ = [
     "HELEN_HAYES",
     "GeometricAdaBoostVerifier",
+    "MarkerLabeler",
     "MarkerModel",
     "PartialSolver",
     "PartialSolverEnsembleSearch",

@@ -1,23 +1,200 @@
-"""Command line: ``sklearn-mocap demo`` (also ``python -m sklearn_mocap demo``).
+"""Command line: ``sklearn-mocap train | label | evaluate | demo`` (also ``python -m sklearn_mocap``).
 
-The demo is the README's main job: it needs no file of the user's. It fits a
-partial solver ensemble on synthetic walking people, labels people it never
-saw with simulated occlusions and ghosts, and prints the paper's per-marker
-table (false assignments, false occlusions) with the recall of present markers.
+* ``train TRIALS... -o model.joblib``: fit a :class:`~sklearn_mocap.MarkerLabeler`
+  on labeled C3D, TRC or CSV/TSV trials and save it with joblib;
+* ``label model.joblib IN.c3d -o OUT.c3d``: label the raw cloud of every frame
+  of a capture (its labels, if any, are discarded) and write C3D, TRC or CSV
+  by the output's extension;
+* ``evaluate model.joblib TRIALS...``: the per-marker FA / FO / recall table
+  on labeled trials, on their raw clouds or with simulated occlusions and ghosts;
+* ``demo``: the README's main job, on built-in synthetic people (no files needed).
+
+Errors (a missing or unreadable file, a model and a file with other markers)
+print one line and exit with status 1; files are written atomically, so a
+failed run leaves nothing half written.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+#: Extensions the commands read and write.
+_READABLE = (".c3d", ".trc", ".csv", ".tsv")
+
+
+def _read_trial(path, markers, on_missing="raise"):
+    """Frames and labels of one trial, by extension; ``(frames, labels, capture or None)``."""
+    from .io import read_c3d, read_table, read_trc
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such file")
+    suffix = path.suffix.lower()
+    if suffix == ".c3d":
+        capture = read_c3d(path, markers=markers, on_missing=on_missing)
+    elif suffix == ".trc":
+        capture = read_trc(path, markers=markers, on_missing=on_missing)
+    elif suffix in (".csv", ".tsv") or path.name.lower().endswith((".csv.gz", ".tsv.gz")):
+        frames, labels = read_table(path, markers=markers)
+        return frames, labels, None
+    else:
+        raise ValueError(f"{path}: unknown file type {suffix!r}; expected one of {', '.join(_READABLE)}")
+    return capture.frames, capture.labels, capture
+
+
+def _people(paths, group_by):
+    """The person of every trial: its file, or the first folder below the trials' common folder."""
+    if group_by == "file":
+        return [str(p) for p in paths]
+    resolved = [Path(p).resolve() for p in paths]
+    common = Path(os.path.commonpath([str(p.parent) for p in resolved]))
+    people = []
+    for p in resolved:
+        parts = p.relative_to(common).parts
+        people.append(parts[0] if len(parts) > 1 else p.stem)
+    return people
+
+
+def _load_labeler(path):
+    import joblib
+
+    from .labeler import MarkerLabeler
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such model file")
+    try:
+        labeler = joblib.load(path)
+    except Exception as exc:  # joblib raises many kinds on a file that is not one of its pickles
+        raise ValueError(f"{path}: not a model saved by 'sklearn-mocap train' ({exc.__class__.__name__})") from None
+    if not isinstance(labeler, MarkerLabeler) or not hasattr(labeler, "model_"):
+        raise ValueError(f"{path}: not a fitted MarkerLabeler (saved by 'sklearn-mocap train')")
+    return labeler
+
+
+def _train(args) -> int:
+    import joblib
+
+    from .io._capture import _atomic_target
+    from .labeler import MarkerLabeler
+    from .markers import get_marker_model
+
+    markers = args.markers.split(",") if args.markers else "helen-hayes"
+    model = get_marker_model(markers)
+    frames, labels, groups = [], [], []
+    people = _people(args.trials, args.group_by)
+    for path, person in zip(args.trials, people):
+        f, lab, _ = _read_trial(path, model)
+        frames += f
+        labels += lab
+        groups += [person] * len(f)
+        print(f"read {path}: {len(f)} frames (person {person})")
+    print(f"Fitting on {len(frames)} frames of {len(set(people))} people, {model.n_markers} markers ...")
+    strategy = args.strategy
+    if args.max_candidates is not None:
+        if strategy != "greedy-bottom-up":
+            raise ValueError("--max-candidates applies to --strategy greedy-bottom-up only")
+        from .ensemble import GreedyBottomUp
+
+        strategy = GreedyBottomUp(max_candidates=args.max_candidates)
+    labeler = MarkerLabeler(
+        markers=model,
+        vertical_axis=None,
+        target_hit_rate=args.target_hit_rate,
+        strategy=strategy,
+        complete=not args.no_completion,
+        n_occlusions=args.occlusions,
+        max_solver_size=args.max_solver_size,
+        random_state=args.seed,
+        n_jobs=args.n_jobs,
+        verbose=1,
+    )
+    labeler.fit(frames, labels, groups=groups if len(set(people)) > 1 else None)
+    out = Path(args.output)
+    with _atomic_target(out, suffix=out.suffix) as tmp:
+        joblib.dump(labeler, tmp)
+    print(f"Saved the labeler ({len(labeler.ensemble_.solvers_)} partial solvers"
+          f"{', completion on' if labeler.completion_ is not None else ''}) to {out} "
+          f"in {labeler.fit_seconds_:.0f} s.")
+    return 0
+
+
+def _label(args) -> int:
+    from .frames import frames_to_markers
+    from .io import write_c3d, write_table, write_trc
+
+    labeler = _load_labeler(args.model)
+    model = labeler.model_
+    out = Path(args.output)
+    suffix = out.suffix.lower()
+    if suffix not in (".c3d", ".trc", ".csv", ".tsv"):
+        raise ValueError(f"{out}: unknown output type {suffix!r}; expected .c3d, .trc, .csv or .tsv")
+    frames, _, capture = _read_trial(args.input, model, on_missing="ignore")
+    tic = time.perf_counter()
+    labels = labeler.predict(frames)
+    seconds = time.perf_counter() - tic
+    rate = capture.rate if capture is not None else None
+    first = capture.first_frame if capture is not None else None
+    if suffix == ".c3d":
+        write_c3d(out, frames, labels, markers=model, rate=rate, first_frame=first)
+    elif suffix == ".trc":
+        arrays, _ = frames_to_markers(frames, labels, model.n_markers)
+        write_trc(out, arrays, markers=model, rate=rate, first_frame=first)
+    else:
+        write_table(out, frames, labels, markers=model)
+    counts = np.bincount(np.concatenate(labels)[np.concatenate(labels) >= 0], minlength=model.n_markers) if labels else np.zeros(model.n_markers)
+    n = max(len(frames), 1)
+    print(f"Labeled {len(frames)} frames ({sum(len(f) for f in frames)} points) of {args.input} "
+          f"in {seconds:.1f} s; wrote {out}.")
+    print("Share of frames with each marker labeled:")
+    print("  " + "  ".join(f"{name} {100 * c / n:.1f}%" for name, c in zip(model.names, counts)))
+    return 0
+
+
+def _evaluate(args) -> int:
+    from .frames import frames_to_markers
+    from .metrics import false_assignment_rate, false_occlusion_rate, labeling_report, present_recall
+    from .simulation import simulate_frames
+
+    labeler = _load_labeler(args.model)
+    model = labeler.model_
+    frames, truth = [], []
+    for path in args.trials:
+        f, lab, _ = _read_trial(path, model)
+        if args.occlusions or args.ghosts:
+            arrays, _ = frames_to_markers(f, lab, model.n_markers)
+            f, lab = simulate_frames(
+                arrays, n_occlusions=args.occlusions, n_ghosts=args.ghosts, ghost_mode="volume",
+                random_state=args.seed,
+            )
+        frames += list(f)
+        truth += list(lab)
+    what = (f"{args.occlusions} simulated occlusions and {args.ghosts} ghosts per frame"
+            if args.occlusions or args.ghosts else "raw clouds")
+    tic = time.perf_counter()
+    labels = labeler.predict(frames)
+    seconds = time.perf_counter() - tic
+    report = labeling_report(truth, labels, model.names)
+    print(report[["FA #", "FA %", "FO #", "FO %", "recall %"]].round(3).to_string())
+    print(
+        f"\n{len(frames)} frames of {len(args.trials)} trials ({what}): "
+        f"FA {false_assignment_rate(truth, labels):.3%}, "
+        f"FO {false_occlusion_rate(truth, labels, model.n_markers):.2%}, "
+        f"recall {present_recall(truth, labels):.2%}; {len(frames) / max(seconds, 1e-9):,.0f} frames/s."
+    )
+    return 0
 
 
 def _demo(args) -> int:
     from .datasets import make_synthetic_gait
-    from .ensemble import GreedyBottomUp, PartialSolverEnsembleSearch
+    from .ensemble import GreedyBottomUp
+    from .labeler import MarkerLabeler
     from .metrics import false_assignment_rate, false_occlusion_rate, labeling_report, present_recall
     from .simulation import simulate_frames
 
@@ -28,7 +205,7 @@ def _demo(args) -> int:
         f"Synthetic gait: {args.people} people, {len(groups)} frames; fitting on "
         f"{args.people - args.held_out} people, labeling {args.held_out} others."
     )
-    search = PartialSolverEnsembleSearch(
+    labeler = MarkerLabeler(
         strategy=GreedyBottomUp(max_candidates=args.max_candidates),
         target_hit_rate=args.target_hit_rate,
         n_occlusions=args.occlusions,
@@ -36,23 +213,22 @@ def _demo(args) -> int:
         random_state=args.seed,
         verbose=1,
     )
-    tic = time.perf_counter()
-    search.fit(people.marker_arrays[~held_out], groups=groups[~held_out])
-    fit_seconds = time.perf_counter() - tic
-    sizes = sorted(len(s.subset_) for s in search.solvers_)
-    print(f"Fitted {len(search.solvers_)} partial solvers (sizes {sizes}) in {fit_seconds:.0f} s.")
+    train = np.flatnonzero(~held_out)
+    labeler.fit([people.frames[i] for i in train], [people.labels[i] for i in train], groups=groups[train])
+    sizes = sorted(len(s.subset_) for s in labeler.ensemble_.solvers_)
+    print(f"Fitted {len(sizes)} partial solvers (sizes {sizes}) and the completion solver "
+          f"in {labeler.fit_seconds_:.0f} s.")
 
     frames, truth = simulate_frames(
         people.marker_arrays[held_out], n_occlusions=args.occlusions, n_ghosts=args.ghosts,
         ghost_mode="volume", rigid_motion=True, random_state=args.seed,
     )
-    search.predict(frames[:10])  # compile before timing
+    labeler.predict(frames[:10])  # compile before timing
     tic = time.perf_counter()
-    labels = search.predict(frames)
+    labels = labeler.predict(frames)
     seconds = time.perf_counter() - tic
     report = labeling_report(truth, labels, people.marker_names)
-    with np.printoptions(precision=2):
-        print(report[["FA #", "FA %", "FO #", "FO %", "recall %"]].round(2).to_string())
+    print(report[["FA #", "FA %", "FO #", "FO %", "recall %"]].round(2).to_string())
     print(
         f"\n{len(frames)} held-out frames, {args.occlusions} occlusions and {args.ghosts} ghosts each: "
         f"FA {false_assignment_rate(truth, labels):.2%}, "
@@ -68,6 +244,41 @@ def build_parser() -> argparse.ArgumentParser:
         description="Label optical motion-capture point clouds from geometry alone.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
+
+    train = sub.add_parser("train", help="fit a labeler on labeled trials and save it")
+    train.add_argument("trials", nargs="+", help="labeled C3D, TRC, CSV or TSV files")
+    train.add_argument("-o", "--output", required=True, help="model file to write (joblib)")
+    train.add_argument("--markers", help="comma-separated marker names (default: the Helen Hayes set)")
+    train.add_argument("--target-hit-rate", type=float, default=0.9999, help="default 0.9999")
+    train.add_argument("--strategy", default="greedy-bottom-up",
+                       choices=["greedy-bottom-up", "greedy-top-down", "genetic"])
+    train.add_argument("--occlusions", type=int, default=4, help="occlusions simulated in fitting (default 4)")
+    train.add_argument("--max-solver-size", type=int, default=6, help="largest partial solver (default 6)")
+    train.add_argument("--max-candidates", type=int, default=None,
+                       help="candidate subsets the greedy bottom-up search keeps per size (default: its own)")
+    train.add_argument("--no-completion", action="store_true", help="the paper's ensemble only")
+    train.add_argument("--group-by", choices=["folder", "file"], default="folder",
+                       help="person of a trial: its first folder below the trials' common folder (default) "
+                            "or the file itself")
+    train.add_argument("--n-jobs", type=int, default=None, help="parallel jobs (default 1)")
+    train.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    train.set_defaults(run=_train)
+
+    label = sub.add_parser("label", help="label every frame of a capture and write it")
+    label.add_argument("model", help="model file from 'train'")
+    label.add_argument("input", help="capture to label (C3D, TRC, CSV or TSV); its labels are discarded")
+    label.add_argument("-o", "--output", required=True, help="labeled file: .c3d, .trc, .csv or .tsv")
+    label.set_defaults(run=_label)
+
+    evaluate = sub.add_parser("evaluate", help="per-marker FA / FO / recall on labeled trials")
+    evaluate.add_argument("model", help="model file from 'train'")
+    evaluate.add_argument("trials", nargs="+", help="labeled C3D, TRC, CSV or TSV files")
+    evaluate.add_argument("--occlusions", type=int, default=0,
+                          help="markers removed per frame (default 0: the raw clouds as recorded)")
+    evaluate.add_argument("--ghosts", type=int, default=0, help="stray points added per frame (default 0)")
+    evaluate.add_argument("--seed", type=int, default=0, help="random seed of the simulation (default 0)")
+    evaluate.set_defaults(run=_evaluate)
+
     demo = sub.add_parser("demo", help="fit on synthetic people, label held-out ones, print the table")
     demo.add_argument("--people", type=int, default=8, help="synthetic people (default 8)")
     demo.add_argument("--held-out", type=int, default=2, help="people never seen in fitting (default 2)")
@@ -90,7 +301,7 @@ def main(argv=None) -> int:
         parser.error("--held-out must be smaller than --people")
     try:
         return args.run(args)
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, KeyError) as exc:
         print(f"sklearn-mocap: error: {exc}", file=sys.stderr)
         return 1
 

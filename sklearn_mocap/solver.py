@@ -19,6 +19,7 @@ from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import HasMethods, Interval
 from sklearn.utils.validation import check_is_fitted
 
+from ._kernels.completion import SEARCH_FIXED_REJECTED, complete_batch
 from ._kernels.geometry import DISTANCE, SIMILARITY_RATIO
 from ._kernels.search import (
     SEARCH_BUDGET_EXCEEDED,
@@ -32,7 +33,14 @@ from .simulation import simulate_frames
 from .utils import numba_threads
 from .verifier import GeometricAdaBoostVerifier, make_verifier_table
 
-__all__ = ["PartialSolver", "SearchResult", "closing_schedule", "fit_marker_order", "fit_search_order"]
+__all__ = [
+    "CompletionResult",
+    "PartialSolver",
+    "SearchResult",
+    "closing_schedule",
+    "fit_marker_order",
+    "fit_search_order",
+]
 
 
 def closing_schedule(order, feature_markers, priority=None, defer=None):
@@ -402,19 +410,56 @@ class SearchResult:
         return (self.n_solutions == 1) & ~self.budget_exceeded
 
 
+@dataclass
+class CompletionResult:
+    """What the occlusion-tolerant search found, frame by frame (see :meth:`PartialSolver.complete`).
+
+    Attributes
+    ----------
+    labels : ndarray of shape (n_frames, n_subset)
+        Point (within its frame) of every solver marker that all best
+        labelings agree on, ``-1`` for markers declared occluded.
+    best : ndarray of shape (n_frames,)
+        Markers the best labelings assign (fixed ones included).
+    n_best : ndarray of shape (n_frames,)
+        How many labelings reach it; 0 when none assigns ``min_markers``.
+    solutions : ndarray of shape (n_frames, max_solutions, n_subset)
+        The first best labelings.
+    nodes : ndarray of shape (n_frames,)
+    budget_exceeded, fixed_rejected : ndarray of shape (n_frames,), bool
+        Frames given up at the node budget, and frames whose fixed labels
+        fail a check among themselves; both keep their fixed labels only.
+    """
+
+    labels: np.ndarray
+    best: np.ndarray
+    n_best: np.ndarray
+    solutions: np.ndarray
+    nodes: np.ndarray
+    budget_exceeded: np.ndarray
+    fixed_rejected: np.ndarray
+
+
 #: Wrong labelings kept per frame and mining round.
 _MINED_PER_FRAME = 8
 
+#: Search nodes per mining frame: a frame past it teaches nothing more.
+_MINING_NODE_BUDGET = 20_000
 
-def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0):
+#: Fewest markers a labeling of the occlusion-tolerant search must assign:
+#: two markers are one distance, which anything near fits.
+_MIN_COMPLETION_MARKERS = 3
+
+
+def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0, min_occlusions=0):
     """CSR clouds of training frames and their true labels (``-1`` for ghosts).
 
-    Every frame gets 0..``n_occlusions`` markers removed and 0..``n_ghosts``
-    stray points ("volume" ghosts) added, uniformly.
+    Every frame gets ``min_occlusions``..``n_occlusions`` markers removed and
+    0..``n_ghosts`` stray points ("volume" ghosts) added, uniformly.
     """
     usable = np.flatnonzero((~np.isnan(marker_arrays[:, :, 0])).sum(axis=1) >= 2)
     pick = usable if usable.size <= n_frames else np.sort(rng.choice(usable, n_frames, replace=False))
-    k = rng.randint(0, n_occlusions + 1, size=pick.size)
+    k = rng.randint(min_occlusions, n_occlusions + 1, size=pick.size)
     # Drawn only when asked, so that callers without ghosts see the same frames as before.
     ghosts = rng.randint(0, n_ghosts + 1, size=pick.size) if n_ghosts else 0
     frames, labels = simulate_frames(
@@ -512,6 +557,15 @@ class PartialSolver(BaseEstimator):
         gait-mcgill with 3 stray points per held-out frame (tolerance 1):
         17 to 37 % of the frames ambiguous without, 11 to 18 % with. Used by
         :meth:`fit`; an ensemble search brings its own mining frames.
+    max_occluded : int, default=0
+        Markers :meth:`predict` may declare occluded. ``0`` is the paper's
+        solver: every marker of the subset gets a point or the frame gets no
+        answer. Above 0, :meth:`predict` runs the occlusion-tolerant search
+        (:meth:`complete`): the labelings with the most markers that the
+        verifier accepts, and what they all agree on; mining then also runs
+        that search on training frames with 1 to ``max(n_occlusions, 1)``
+        markers removed, so that the verifier learns to reject a wrong point
+        in place of an occluded marker.
     random_state : int, RandomState instance or None, default=None
     n_jobs : int or None, default=None
         Threads for the search over frames; results do not depend on it.
@@ -562,6 +616,7 @@ class PartialSolver(BaseEstimator):
         "n_mining_frames": [Interval(numbers.Integral, 1, None, closed="left")],
         "n_occlusions": [Interval(numbers.Integral, 0, None, closed="left")],
         "n_mining_ghosts": [Interval(numbers.Integral, 0, None, closed="left")],
+        "max_occluded": [Interval(numbers.Integral, 0, None, closed="left")],
         "random_state": ["random_state"],
         "n_jobs": [None, numbers.Integral],
     }
@@ -580,6 +635,7 @@ class PartialSolver(BaseEstimator):
         n_mining_frames=1500,
         n_occlusions=0,
         n_mining_ghosts=3,
+        max_occluded=0,
         random_state=None,
         n_jobs=None,
     ):
@@ -595,6 +651,7 @@ class PartialSolver(BaseEstimator):
         self.n_mining_frames = n_mining_frames
         self.n_occlusions = n_occlusions
         self.n_mining_ghosts = n_mining_ghosts
+        self.max_occluded = max_occluded
         self.random_state = random_state
         self.n_jobs = n_jobs
 
@@ -648,7 +705,13 @@ class PartialSolver(BaseEstimator):
         problem = self.verifier_._prepare(table, target, sample_weight=severity, groups=row_groups)
         self.verifier_._solve(problem)
         mining = _mining_frames(marker_arrays, self.n_mining_frames, self.n_occlusions, rng, self.n_mining_ghosts)
-        self._mine(problem, mining)
+        problem = self._mine(problem, mining)
+        if self.max_occluded > 0:
+            occluded = _mining_frames(
+                marker_arrays, self.n_mining_frames, max(self.n_occlusions, 1), rng, self.n_mining_ghosts,
+                min_occlusions=1,
+            )
+            self._mine_occluded(problem, occluded)
         self.hit_rates_ = None
         return self
 
@@ -672,6 +735,37 @@ class PartialSolver(BaseEstimator):
             self.verifier_._solve(problem)
             self.n_mined_negatives_ += int(bad.sum())
         self._set_schedule(sample)
+        return problem
+
+    def _mine_occluded(self, problem, mining):
+        """Mining with the occlusion-tolerant search: the best labelings it accepts that are wrong.
+
+        A wrong point in place of an occluded marker is what that search
+        meets and the strict one never does; such a labeling becomes a
+        partial negative (NaN for the markers it declares occluded).
+        """
+        points, offsets, truth = mining
+        mask = np.ones(len(points), dtype=np.bool_)
+        sample = _frame_sample(points, offsets, _ORDER_FRAMES)
+        no_fixed = np.full((len(offsets) - 1, self.subset_.size), -1, dtype=np.int64)
+        for _ in range(self.n_mining_rounds):
+            result = self._complete_csr(
+                points, offsets, mask, no_fixed, max_solutions=_MINED_PER_FRAME,
+                node_budget=min(int(self.node_budget), _MINING_NODE_BUDGET),
+            )
+            stored = np.arange(_MINED_PER_FRAME)[None, :] < np.minimum(result.n_best, _MINED_PER_FRAME)[:, None]
+            assigned = (result.solutions >= 0) & stored[..., None]
+            chosen = np.where(assigned, result.solutions + offsets[:-1, None, None], 0)
+            wrong = assigned & (truth[chosen] != self.subset_)
+            bad = wrong.any(axis=2)
+            if not bad.any():
+                break
+            rows = np.where(assigned[bad][..., None], points[chosen[bad]], np.nan)
+            problem = problem.with_negatives(rows, wrong[bad].sum(axis=1), self.verifier_.vertical_axis_)
+            self.verifier_._solve(problem)
+            self.n_mined_negatives_ += int(bad.sum())
+            self._set_schedule(sample)
+        return problem
 
     def _set_schedule(self, sample):
         """Order the search for the current verifier, measured on ``sample`` (CSR training clouds)."""
@@ -691,7 +785,7 @@ class PartialSolver(BaseEstimator):
             markers=self.model_.subset([self.model_.names[j] for j in self.subset_]), random_state=seed
         )
         problem = self.verifier_._fit_from_evidence(evidence, self.subset_)
-        self._mine(problem, mining)
+        problem = self._mine(problem, mining)
         self.hit_rates_ = None
         return self
 
@@ -760,6 +854,102 @@ class PartialSolver(BaseEstimator):
             )
         return SearchResult(n_sol, sol, scores, nodes, status == SEARCH_BUDGET_EXCEEDED)
 
+    def _complete_csr(self, points, offsets, mask, fixed, max_solutions=None, node_budget=None, max_occluded=None):
+        v = self.verifier_
+        n = self.subset_.size
+        limit = max(int(self.max_occluded), 0) if max_occluded is None else int(max_occluded)
+        with numba_threads(self.n_jobs):
+            labels, best, n_best, solutions, nodes, status = complete_batch(
+                points,
+                offsets,
+                mask,
+                np.ascontiguousarray(fixed, dtype=np.int64),
+                self.order_,
+                np.ascontiguousarray(self.close_idx_),
+                v.feature_kinds_,
+                v.feature_markers_,
+                v.feature_lower_,
+                v.feature_upper_,
+                v.vertical_axis_,
+                min(_MIN_COMPLETION_MARKERS, n),
+                limit,
+                int(self.node_budget if node_budget is None else node_budget),
+                int(self.max_solutions if max_solutions is None else max_solutions),
+            )
+        return CompletionResult(
+            labels, best, n_best, solutions, nodes, status == SEARCH_BUDGET_EXCEEDED, status == SEARCH_FIXED_REJECTED
+        )
+
+    def complete(self, frames, fixed=None, max_occluded=None):
+        """Occlusion-tolerant search: the largest accepted labelings, and what they agree on.
+
+        Every marker of the subset gets a point or is declared occluded; a
+        weak classifier is checked once all of its markers have points. The
+        labelings with the most markers (at least three) that pass every
+        such check are the best ones, and a marker is labeled where all of
+        them give it the same point (the labeling matrix's rule within one
+        search). ``fixed`` labels are kept: their markers keep their points
+        and no other marker takes those points.
+
+        Parameters
+        ----------
+        frames : list of array-like of shape (n_points, 3) or padded 3-D array
+        fixed : list of array-like of shape (n_points,), optional
+            Labels already given (full-model indices, ``-1`` for none), e.g.
+            by an ensemble. Labels of markers outside the subset are ignored,
+            and their points are not searched.
+        max_occluded : int, optional
+            Markers a labeling may declare occluded (default
+            ``max_occluded`` of the solver, or the whole subset if that is 0).
+
+        Returns
+        -------
+        labels : list of ndarray of shape (n_points,)
+            Full-model marker index of every point, ``-1`` for points left
+            unlabeled. A frame given up at the node budget, or whose fixed
+            labels fail a check among themselves, keeps its fixed labels.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sklearn_mocap.datasets import make_synthetic_gait
+        >>> from sklearn_mocap.solver import PartialSolver
+        >>> data = make_synthetic_gait(n_people=3, n_frames_per_person=200, random_state=0)
+        >>> solver = PartialSolver(max_occluded=4, n_occlusions=4, n_mining_frames=300, random_state=0)
+        >>> solver = solver.fit(data.marker_arrays)
+        >>> frame = data.frames[0][np.asarray(data.labels[0]) != 3]  # LTHI occluded
+        >>> labels = solver.complete([frame])[0]
+        >>> 3 in labels, int((labels >= 0).sum())
+        (False, 14)
+        """
+        check_is_fitted(self)
+        frames, padding = check_frames(frames, return_mask=True)
+        points, offsets = frames_to_csr(frames, check=False)
+        n_frames = len(frames)
+        if max_occluded is None:
+            max_occluded = self.max_occluded if self.max_occluded > 0 else self.subset_.size
+        local = np.full((n_frames, self.subset_.size), -1, dtype=np.int64)
+        mask = np.ones(len(points), dtype=np.bool_)
+        if fixed is not None:
+            given = check_labels(fixed, frames, self.model_.n_markers, marker_names=self.model_.names, mask=padding)
+            position = np.full(self.model_.n_markers, -1, dtype=np.int64)
+            position[self.subset_] = np.arange(self.subset_.size)
+            for i, lab in enumerate(given):
+                points_with = np.flatnonzero(lab >= 0)
+                mask[offsets[i] + points_with] = False
+                inside = points_with[position[lab[points_with]] >= 0]
+                local[i, position[lab[inside]]] = inside
+        result = self._complete_csr(points, offsets, mask, local, max_occluded=max_occluded)
+        flat = np.full(len(points), -1, dtype=np.int64)
+        frame, marker = np.nonzero(result.labels >= 0)
+        flat[result.labels[frame, marker] + offsets[frame]] = self.subset_[marker]
+        if fixed is not None:
+            # Labels of markers outside the subset come back as they were given.
+            given_flat = np.concatenate(given) if given else np.empty(0, dtype=np.int64)
+            outside = (given_flat >= 0) & (flat < 0)
+            flat[outside] = given_flat[outside]
+        return [flat[offsets[i] : offsets[i + 1]].copy() for i in range(n_frames)]
+
     def search(self, frames, candidates=None) -> SearchResult:
         """Run the tree search on every frame.
 
@@ -797,8 +987,11 @@ class PartialSolver(BaseEstimator):
         labels : list of ndarray of shape (n_points,)
             Full-model marker index of each point the solver labels, ``-1``
             elsewhere; all ``-1`` for a frame without exactly one answer.
+            With ``max_occluded > 0``, the labels of :meth:`complete`.
         """
         check_is_fitted(self)
+        if self.max_occluded > 0:
+            return self.complete(frames)
         frames = check_frames(frames)
         points, offsets = frames_to_csr(frames, check=False)
         result = self._search_csr(points, offsets, np.ones(len(points), dtype=np.bool_))

@@ -180,3 +180,51 @@ def search_frame_naive(cloud, candidates, kinds, tuples, lower, upper, weights, 
             found.add(tuple(assign))
             scores[tuple(assign)] = 1.0 - lost / total if total > 0 else 1.0
     return found, scores
+
+
+# ---------------------------------------------------------------------------
+# sklearn_mocap._kernels.completion
+# ---------------------------------------------------------------------------
+
+
+def complete_frame_naive(cloud, candidates, fixed, kinds, tuples, lower, upper, axis, min_markers, max_occluded):
+    """The occlusion-tolerant search by brute force over every partial assignment.
+
+    Every searched marker takes an available point or none (at most
+    ``max_occluded`` none); an assignment counts when every feature whose
+    markers are all assigned accepts it. Returns ``(labels, best, n_best)``:
+    what all assignments with the most markers (at least ``min_markers``)
+    agree on, ``-1`` elsewhere. Only for small clouds.
+    """
+    from itertools import product
+
+    fixed = np.asarray(fixed)
+    n_markers = fixed.size
+    searched = [m for m in range(n_markers) if fixed[m] < 0]
+    taken = set(int(p) for p in fixed if p >= 0)
+    free = [p for p in range(len(cloud)) if candidates[p] and p not in taken]
+    n_fixed = n_markers - len(searched)
+    good = []
+    for choice in product(free + [-1], repeat=len(searched)):
+        picked = [p for p in choice if p >= 0]
+        if len(set(picked)) < len(picked) or choice.count(-1) > max_occluded:
+            continue
+        assign = fixed.copy()
+        assign[searched] = choice
+        rows = np.full((1, n_markers, 3), np.nan)
+        rows[0, assign >= 0] = cloud[assign[assign >= 0]]
+        values = evaluate_features_naive(rows, kinds, tuples, axis)[0]
+        evaluable = _needed_present(rows, tuples)[0]
+        with np.errstate(invalid="ignore"):
+            inside = (values >= lower) & (values <= upper)
+        if not (evaluable & ~inside).any():
+            good.append(assign)
+    counts = [int((a >= 0).sum()) for a in good]
+    top = max([c for c in counts if c >= min_markers], default=-1)
+    best = [a for a, c in zip(good, counts) if c == top]
+    if not best:
+        return fixed.copy(), n_fixed, 0
+    labels = best[0].copy()
+    for a in best[1:]:
+        labels[labels != a] = -1
+    return labels, top, len(best)

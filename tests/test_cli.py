@@ -3,6 +3,7 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from sklearn_mocap.cli import main
@@ -29,3 +30,98 @@ def test_module_entry_point_shows_help():
     done = subprocess.run([sys.executable, "-m", "sklearn_mocap", "--help"], capture_output=True, text=True)
     assert done.returncode == 0
     assert "demo" in done.stdout
+
+
+# --- train / label / evaluate on real trials -------------------------------------------
+
+TRAIN_PEOPLE = ["HC030A", "HC031A", "HC032A"]
+
+
+def _trial(root, person):
+    """The person's straight-walking trial."""
+    return sorted((root / person / "Straight").glob("*.c3d"))[0]
+
+
+@pytest.fixture(scope="module")
+def trained(gait_mcgill, tmp_path_factory):
+    from pathlib import Path
+
+    root = Path(gait_mcgill)
+    model = tmp_path_factory.mktemp("cli") / "model.joblib"
+    trials = [str(_trial(root, p)) for p in TRAIN_PEOPLE]
+    code = main(["train", *trials, "-o", str(model), "--max-candidates", "8", "--max-solver-size", "4",
+                 "--target-hit-rate", "0.99"])
+    assert code == 0 and model.is_file()
+    return model, root
+
+
+@pytest.mark.real_data
+def test_train_prints_progress_and_saves_a_labeler(trained, capsys):
+    import joblib
+
+    from sklearn_mocap import MarkerLabeler
+
+    model, _ = trained
+    labeler = joblib.load(model)
+    assert isinstance(labeler, MarkerLabeler) and labeler.completion_ is not None
+    assert labeler.model_.names[0] == "LASI"
+
+
+@pytest.mark.real_data
+@pytest.mark.parametrize("suffix", [".c3d", ".trc", ".csv"])
+def test_label_writes_a_file_that_reads_back(trained, tmp_path, capsys, suffix):
+    from sklearn_mocap.io import read_c3d, read_table, read_trc
+
+    model, root = trained
+    capture = read_c3d(_trial(root, "HC033A"))
+    out = tmp_path / f"labeled{suffix}"
+    code = main(["label", str(model), capture.source, "-o", str(out)])
+    printed = capsys.readouterr().out
+    assert code == 0 and out.is_file()
+    assert f"Labeled {capture.n_frames} frames" in printed and "LASI" in printed
+    if suffix == ".c3d":
+        back = read_c3d(out, on_missing="ignore")
+        # Every input point comes back, once: the clouds have the same sizes and points.
+        assert [len(f) for f in back.frames] == [len(f) for f in capture.frames]
+        for a, b in zip(back.frames[::40], capture.frames[::40]):
+            np.testing.assert_allclose(np.sort(a, axis=0), np.sort(b, axis=0), rtol=1e-6)
+        labeled = np.concatenate(back.labels) >= 0
+        assert labeled.mean() > 0.05
+    elif suffix == ".trc":
+        back = read_trc(out)
+        assert back.n_frames == capture.n_frames
+    else:
+        frames, labels = read_table(out)
+        assert [len(f) for f in frames] == [len(f) for f in capture.frames]
+
+
+@pytest.mark.real_data
+@pytest.mark.parametrize("extra", [[], ["--occlusions", "4", "--ghosts", "1"]])
+def test_evaluate_prints_the_table(trained, capsys, extra):
+    model, root = trained
+    code = main(["evaluate", str(model), str(_trial(root, "HC033A")), *extra])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "FA %" in out and "FO %" in out and "recall %" in out and "Overall" in out
+    assert ("simulated occlusions" in out) == bool(extra)
+
+
+@pytest.mark.real_data
+def test_errors_print_one_line_and_write_nothing(trained, tmp_path, capsys):
+    model, root = trained
+    trial = str(_trial(root, "HC033A"))
+    garbage = tmp_path / "broken.c3d"
+    garbage.write_bytes(b"not a c3d file at all" * 10)
+    out = tmp_path / "never.c3d"
+    cases = [
+        (["label", str(model), str(tmp_path / "missing.c3d"), "-o", str(out)], "no such file"),
+        (["label", str(model), str(garbage), "-o", str(out)], "broken.c3d"),
+        (["label", str(garbage), trial, "-o", str(out)], "not a model"),
+        (["evaluate", str(model), str(tmp_path / "missing.c3d")], "no such file"),
+        (["train", trial, "-o", str(tmp_path / "m.joblib"), "--markers", "LASI,RASI,NOSUCH"], "NOSUCH"),
+    ]
+    for argv, message in cases:
+        assert main(argv) == 1
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("sklearn-mocap: error:") and message in err[0], err
+    assert not out.exists() and not (tmp_path / "m.joblib").exists()

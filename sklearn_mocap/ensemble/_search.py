@@ -149,6 +149,9 @@ class PartialSolverEnsembleSearch(BaseEstimator):
         whether it met the target, fit and measure time.
     n_candidates_ : int
         Candidates evaluated.
+    fit_index_, validation_index_ : ndarray of int
+        Frames of ``X`` that fitted the verifiers, and those (other people
+        where ``groups`` are given) that measured the hit rates.
 
     Examples
     --------
@@ -345,6 +348,10 @@ class PartialSolverEnsembleSearch(BaseEstimator):
                 self.solvers_.append(solver)
         self.search_history_ = pd.DataFrame(history)
         self.n_candidates_ = len(cache)
+        self.fit_index_, self.validation_index_ = fit_idx, val_idx
+        # The simulated validation clouds, kept so that a labeler can measure
+        # what it adds on the same frames (CSR points, offsets, true labels).
+        self._validation = validation
         self.coverage_ = self._coverage(validation)
         if self.verbose:
             print(

@@ -1,0 +1,372 @@
+"""The occlusion-tolerant tree search: the largest labelings the verifier accepts, and what they agree on.
+
+The paper's solver (:mod:`~sklearn_mocap._kernels.search`) assigns every
+marker of its subset or gives no answer: one occluded marker and the frame is
+lost. This search may also declare a marker *occluded* (leave it
+unassigned), and looks for the labelings with the most markers assigned:
+
+* a weak classifier is checked once all of its markers are assigned; one
+  over an occluded marker is never checked (it has nothing to measure);
+* labelings may start from *fixed* labels (what an ensemble already
+  decided): those markers keep their points, which no other marker may take;
+* the search deepens on the number of markers declared occluded: a first
+  round allows as few as the cloud's size forces (none when there are as
+  many points as markers), every next round one more, and the first round
+  that finds labelings ends it; within a round a branch that would declare
+  more markers occluded than allowed is pruned. So every labeling with the
+  most markers assigned (at least ``min_markers``) is found, and a frame
+  with its markers all present costs what the strict search costs;
+* the answer is what every best labeling agrees on (the labeling matrix's
+  rule, Sec. 4.3, over the solutions of one search): a marker gets a point
+  only when all of them give it that point, else it is declared occluded.
+
+So a frame with 4 of 15 markers occluded is answered by the one 11-marker
+labeling that passes every check over its 11 markers, and a marker that two
+equally good labelings put on different points (a stray point that fits as
+well as the real one) stays unlabeled instead of being guessed.
+
+The feature arrays are the verifier's (``tuples`` in the solver's marker
+indices, ``-1`` unused), and the hard rule applies (one rejection prunes).
+The checks close per frame: a feature is checked at the depth of the last of
+its markers the search assigns, in the priority order ``check_order``
+(features checked at the same depth keep that order, so the solver's own
+schedule, most rejecting per cost first, carries over). A depth's candidate
+points are windowed by its first closing distance or similarity ratio whose
+other markers are assigned, as in the strict search.
+"""
+
+import numpy as np
+from numba import njit, prange
+
+from .geometry import DISTANCE, SIMILARITY_RATIO
+from .search import (
+    SEARCH_BUDGET_EXCEEDED,
+    SEARCH_DONE,
+    _fill_distances,
+    _first_above,
+    _first_at_least,
+    _sort_row,
+    _value,
+    _window,
+)
+
+#: Status of a frame whose fixed labels fail a check among themselves.
+SEARCH_FIXED_REJECTED = 2
+
+_CHUNK = 32
+
+
+@njit(cache=True)
+def _complete_into(
+    cloud, candidates, fixed, order, check_order, kinds, tuples, lower, upper, axis, min_markers, max_occluded,
+    node_budget, dist, nbr, nbd, sorted_row, assign, used, depth_marker, position, close_ptr, close_idx,
+    cursor, end, row, skipped, consensus, solutions,
+):
+    """Search one frame in caller-owned buffers; returns ``(best, n_best, nodes, status)``.
+
+    ``consensus`` (one slot per marker) receives the agreed labeling:
+    the fixed points, the point every best labeling gives a searched marker,
+    ``-1`` elsewhere. ``solutions`` receives the first best labelings (rows).
+    """
+    n_points = cloud.shape[0]
+    n_markers = fixed.shape[0]
+    n_features = kinds.shape[0]
+    _fill_distances(cloud, dist)
+    n_free = 0
+    for p in range(n_points):
+        used[p] = False
+        sorted_row[p] = False
+    n_fixed = 0
+    for m in range(n_markers):
+        assign[m] = fixed[m]
+        consensus[m] = fixed[m]
+        if fixed[m] >= 0:
+            used[fixed[m]] = True
+            n_fixed += 1
+    for p in range(n_points):
+        if candidates[p] and not used[p]:
+            n_free += 1
+    # The searched markers, in the fitted order, and where each closes a feature.
+    n_depths = 0
+    for j in range(order.shape[0]):
+        m = order[j]
+        position[m] = -1
+        if fixed[m] < 0:
+            depth_marker[n_depths] = m
+            position[m] = n_depths
+            n_depths += 1
+    for d in range(n_depths + 2):
+        close_ptr[d] = 0
+    for c in range(n_features):
+        f = check_order[c]
+        last = -1
+        for s in range(4):
+            t = tuples[f, s]
+            if t >= 0 and position[t] > last:
+                last = position[t]
+        if last < 0:
+            # Every marker fixed: the fixed labels must pass it.
+            i2 = tuples[f, 2]
+            i3 = tuples[f, 3]
+            v = _value(
+                kinds[f], cloud, dist, n_points, assign[tuples[f, 0]], assign[tuples[f, 1]],
+                assign[i2] if i2 >= 0 else -1, assign[i3] if i3 >= 0 else -1, axis,
+            )
+            if not (v >= lower[f] and v <= upper[f]):
+                return 0, 0, 0, SEARCH_FIXED_REJECTED
+            continue
+        close_ptr[last + 2] += 1
+    for d in range(n_depths):
+        close_ptr[d + 2] += close_ptr[d + 1]
+    for c in range(n_features):  # counting sort, stable: the priority order within a depth
+        f = check_order[c]
+        last = -1
+        for s in range(4):
+            t = tuples[f, s]
+            if t >= 0 and position[t] > last:
+                last = position[t]
+        if last >= 0:
+            close_idx[close_ptr[last + 1]] = f
+            close_ptr[last + 1] += 1
+    # close_ptr[d]..close_ptr[d + 1] now spans depth d's features.
+
+    if n_depths == 0:  # everything fixed: the fixed labeling is the one solution, if it is large enough
+        if n_fixed < min_markers:
+            return n_fixed, 0, 0, SEARCH_DONE
+        if solutions.shape[0] > 0:
+            for m in range(n_markers):
+                solutions[0, m] = fixed[m]
+        return n_fixed, 1, 0, SEARCH_DONE
+    # Iterative deepening on the markers declared occluded: first labelings
+    # that declare as few as the cloud allows, one more at every round, up to
+    # max_occluded. The first round with a solution holds the best ones, and
+    # a round prunes every branch that would declare more than it allows.
+    nodes = 0
+    first_round = n_depths - n_free if n_depths > n_free else 0
+    last_round = max_occluded if max_occluded < n_depths else n_depths
+    for allowed in range(first_round, last_round + 1):
+        best = n_fixed + n_depths - allowed
+        if best < min_markers:
+            break
+        n_best = 0
+        n_assigned = 0
+        depth = 0
+        entering = True
+        while depth >= 0:
+            if depth == n_depths:  # a leaf: every searched marker assigned or declared occluded
+                if n_best == 0:
+                    for m in range(n_markers):
+                        consensus[m] = assign[m]
+                else:
+                    for m in range(n_markers):
+                        if consensus[m] != assign[m]:
+                            consensus[m] = -1
+                if n_best < solutions.shape[0]:
+                    for m in range(n_markers):
+                        solutions[n_best, m] = assign[m]
+                n_best += 1
+                depth -= 1
+                entering = False
+                continue
+            marker = depth_marker[depth]
+            if entering:
+                room = n_depths - depth
+                if n_free < room:
+                    room = n_free
+                if n_fixed + n_assigned + room < best:
+                    depth -= 1
+                    entering = False
+                    continue
+                skipped[depth] = False
+                cursor[depth] = 0
+                end[depth] = n_points
+                row[depth] = -1
+                for c in range(close_ptr[depth], close_ptr[depth + 1]):
+                    f = close_idx[c]
+                    if kinds[f] != DISTANCE and kinds[f] != SIMILARITY_RATIO:
+                        continue
+                    ready = True
+                    for s in range(4):
+                        t = tuples[f, s]
+                        if t >= 0 and t != marker and assign[t] < 0:
+                            ready = False
+                    if not ready:
+                        continue
+                    a, low, high = _window(f, marker, kinds, tuples, lower, upper, assign, dist, n_points)
+                    if a < 0:
+                        continue
+                    if not sorted_row[a]:
+                        _sort_row(dist, n_points, a, nbr, nbd)
+                        sorted_row[a] = True
+                    begin = a * n_points
+                    cursor[depth] = _first_at_least(nbd, begin, begin + n_points, low) - begin
+                    end[depth] = _first_above(nbd, begin, begin + n_points, high) - begin
+                    row[depth] = a
+                    break
+                entering = False
+            else:  # back from the depth below: undo this depth's choice
+                previous = assign[marker]
+                if previous >= 0:
+                    used[previous] = False
+                    assign[marker] = -1
+                    n_assigned -= 1
+                    n_free += 1
+                elif skipped[depth]:
+                    depth -= 1
+                    continue
+            found = False
+            k = cursor[depth]
+            stop = end[depth]
+            base = row[depth] * n_points
+            p = -1
+            while k < stop:
+                p = k if row[depth] < 0 else nbr[base + k]
+                k += 1
+                if used[p] or not candidates[p]:
+                    continue
+                nodes += 1
+                if nodes > node_budget:
+                    return best, n_best, nodes, SEARCH_BUDGET_EXCEEDED
+                assign[marker] = p
+                ok = True
+                for c in range(close_ptr[depth], close_ptr[depth + 1]):
+                    f = close_idx[c]
+                    i0 = assign[tuples[f, 0]]
+                    i1 = assign[tuples[f, 1]]
+                    i2 = tuples[f, 2]
+                    i3 = tuples[f, 3]
+                    i2 = assign[i2] if i2 >= 0 else -1
+                    i3 = assign[i3] if i3 >= 0 else -1
+                    if i0 < 0 or i1 < 0 or (tuples[f, 2] >= 0 and i2 < 0) or (tuples[f, 3] >= 0 and i3 < 0):
+                        continue  # a marker of this check is declared occluded
+                    v = _value(kinds[f], cloud, dist, n_points, i0, i1, i2, i3, axis)
+                    if not (v >= lower[f] and v <= upper[f]):
+                        ok = False
+                        break
+                if ok:
+                    found = True
+                    break
+            cursor[depth] = k
+            if found:
+                used[p] = True
+                n_assigned += 1
+                n_free -= 1
+                depth += 1
+                entering = True
+                continue
+            assign[marker] = -1
+            # Every point tried: declare the marker occluded, if the round still allows it.
+            skipped[depth] = True
+            room = n_depths - depth - 1
+            if n_free < room:
+                room = n_free
+            if n_fixed + n_assigned + room >= best:
+                depth += 1
+                entering = True
+                continue
+            depth -= 1
+        if n_best > 0:
+            return best, n_best, nodes, SEARCH_DONE
+    for m in range(n_markers):
+        consensus[m] = fixed[m]
+    return n_fixed, 0, nodes, SEARCH_DONE
+
+
+@njit(cache=True)
+def _workspace(n_points, n_markers, n_features):
+    return (
+        np.empty(n_points * n_points),
+        np.empty(n_points * n_points, dtype=np.int64),
+        np.empty(n_points * n_points),
+        np.empty(n_points, dtype=np.bool_),
+        np.empty(n_markers, dtype=np.int64),
+        np.empty(n_points, dtype=np.bool_),
+        np.empty(n_markers, dtype=np.int64),
+        np.empty(n_markers, dtype=np.int64),
+        np.empty(n_markers + 2, dtype=np.int64),
+        np.empty(max(n_features, 1), dtype=np.int64),
+        np.empty(n_markers + 1, dtype=np.int64),
+        np.empty(n_markers + 1, dtype=np.int64),
+        np.empty(n_markers + 1, dtype=np.int64),
+        np.empty(n_markers + 1, dtype=np.bool_),
+    )
+
+
+@njit(parallel=True, cache=True)
+def complete_batch(
+    points, offsets, candidate_mask, fixed, order, check_order, kinds, tuples, lower, upper, axis, min_markers,
+    max_occluded, node_budget, max_solutions,
+):
+    """The occlusion-tolerant search over CSR frames, ``prange`` over chunks of frames.
+
+    Parameters
+    ----------
+    points, offsets : ndarray
+        CSR frames.
+    candidate_mask : ndarray of shape (n_points_total,), bool
+        Points the search may give to a searched marker.
+    fixed : ndarray of shape (n_frames, n_markers), int64
+        Point (within its frame) of every fixed marker, ``-1`` for the
+        markers to search.
+    order : ndarray of shape (n_markers,)
+        Order in which the searched markers are tried (fixed ones are passed over).
+    check_order : ndarray of shape (n_features,)
+        Every feature once, in the order they are checked within a depth.
+    kinds, tuples, lower, upper, axis
+        The verifier's selected weak classifiers (hard rule).
+    min_markers : int
+        Fewest markers (fixed included) a labeling must assign to count.
+    max_occluded : int
+        Most searched markers a labeling may declare occluded.
+    node_budget : int
+        Candidate points tried per frame before the frame is given up.
+    max_solutions : int
+        Best labelings stored per frame (counting goes on).
+
+    Returns
+    -------
+    labels : ndarray of shape (n_frames, n_markers), int64
+        The agreed labeling: point within the frame, or ``-1``.
+    best : ndarray of shape (n_frames,), int64
+        Markers the best labelings assign.
+    n_best : ndarray of shape (n_frames,), int64
+        How many labelings reach it (0: none with ``min_markers``).
+    solutions : ndarray of shape (n_frames, max_solutions, n_markers), int64
+    nodes, status : ndarray of shape (n_frames,), int64
+        ``SEARCH_DONE``, ``SEARCH_BUDGET_EXCEEDED`` or ``SEARCH_FIXED_REJECTED``;
+        a frame that is not done keeps its fixed labels only.
+    """
+    n_frames = offsets.shape[0] - 1
+    n_markers = fixed.shape[1]
+    labels = np.full((n_frames, n_markers), -1, dtype=np.int64)
+    best = np.zeros(n_frames, dtype=np.int64)
+    n_best = np.zeros(n_frames, dtype=np.int64)
+    solutions = np.full((n_frames, max_solutions, n_markers), -1, dtype=np.int64)
+    nodes = np.zeros(n_frames, dtype=np.int64)
+    status = np.zeros(n_frames, dtype=np.int64)
+    n_chunks = (n_frames + _CHUNK - 1) // _CHUNK
+    for chunk in prange(n_chunks):
+        first = chunk * _CHUNK
+        stop_frame = min(first + _CHUNK, n_frames)
+        largest = 0
+        for i in range(first, stop_frame):
+            largest = max(largest, offsets[i + 1] - offsets[i])
+        (dist, nbr, nbd, sorted_row, assign, used, depth_marker, position, close_ptr, close_idx, cursor, end,
+         row, skipped) = _workspace(largest, n_markers, kinds.shape[0])
+        for i in range(first, stop_frame):
+            start = offsets[i]
+            stop = offsets[i + 1]
+            b, nb, nd, st = _complete_into(
+                points[start:stop], candidate_mask[start:stop], fixed[i], order, check_order, kinds, tuples,
+                lower, upper, axis, min_markers, max_occluded, node_budget, dist, nbr, nbd, sorted_row, assign,
+                used, depth_marker, position, close_ptr, close_idx, cursor, end, row, skipped, labels[i],
+                solutions[i],
+            )
+            if st != SEARCH_DONE:
+                for m in range(n_markers):
+                    labels[i, m] = fixed[i, m]
+            best[i] = b
+            n_best[i] = nb
+            nodes[i] = nd
+            status[i] = st
+    return labels, best, n_best, solutions, nodes, status

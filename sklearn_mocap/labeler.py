@@ -1,0 +1,436 @@
+"""MarkerLabeler: the transformer users call, from raw clouds to labeled markers.
+
+It chains what the other modules build: a
+:class:`~sklearn_mocap.ensemble.PartialSolverEnsembleSearch` (the paper's
+method, Sec. 4) labels every frame through the labeling matrix, and a
+*completion* pass (beyond the paper) gives a second chance to every marker
+the ensemble left occluded: an occlusion-tolerant search over the model's
+full verifier (:meth:`~sklearn_mocap.solver.PartialSolver.complete`) keeps
+the ensemble's labels fixed, searches only the points still unlabeled, and
+adds a label only where every best labeling agrees on it.
+"""
+
+from __future__ import annotations
+
+import numbers
+import time
+
+import numpy as np
+from sklearn.base import BaseEstimator, TransformerMixin, _fit_context, clone
+from sklearn.utils import check_random_state
+from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
+from sklearn.utils.parallel import Parallel, delayed
+from sklearn.utils.validation import check_is_fitted
+
+from .ensemble import PartialSolverEnsembleSearch
+from .ensemble._strategies import STRATEGIES
+from .frames import check_frames, check_labels, frames_to_csr, frames_to_markers
+from .markers import MarkerModel, get_marker_model
+from .metrics import labeling_score
+from .solver import PartialSolver
+from .verifier import GeometricAdaBoostVerifier
+
+__all__ = ["MarkerLabeler"]
+
+#: Frames per task when labeling goes through ``Parallel`` (results do not depend on it).
+_CHUNK_FRAMES = 512
+
+
+def _completion_verifier():
+    """The completion solver's default verifier (see ``completion_solver`` in the class docstring)."""
+    return GeometricAdaBoostVerifier(
+        feature_kinds="all", tolerance=0.5, target_false_acceptance=1e-4, max_features=1200
+    )
+
+
+def _complete(completion, frames, fixed):
+    """The completion pass; a frame whose fixed labels its verifier rejects is searched from scratch."""
+    points, offsets = frames_to_csr(frames, check=False)
+    n = completion.subset_.size
+    given = np.concatenate(fixed) if fixed else np.empty(0, dtype=np.int64)
+    local = np.full((len(frames), n), -1, dtype=np.int64)
+    frame_of = np.repeat(np.arange(len(frames)), np.diff(offsets))
+    labeled = np.flatnonzero(given >= 0)
+    local[frame_of[labeled], given[labeled]] = labeled - offsets[frame_of[labeled]]
+    mask = given < 0
+    result = completion._complete_csr(points, offsets, mask, local, max_occluded=n)
+    labels = result.labels
+    redo = np.flatnonzero(result.fixed_rejected)
+    if redo.size:
+        # The ensemble's labels of these frames contradict the full model: trust neither, search again.
+        sub_frames = [frames[i] for i in redo]
+        sub_points, sub_offsets = frames_to_csr(sub_frames, check=False)
+        again = completion._complete_csr(
+            sub_points, sub_offsets, np.ones(len(sub_points), dtype=np.bool_), np.full((redo.size, n), -1),
+            max_occluded=n,
+        )
+        labels = labels.copy()
+        labels[redo] = again.labels
+    flat = np.full(len(points), -1, dtype=np.int64)
+    frame, marker = np.nonzero(labels >= 0)
+    flat[labels[frame, marker] + offsets[frame]] = completion.subset_[marker]
+    return [flat[offsets[i] : offsets[i + 1]] for i in range(len(frames))]
+
+
+def _label_chunk(ensemble, completion, frames):
+    """Labels and their evidence for one chunk of validated frames.
+
+    ``source`` tells, per point, where its label comes from: 0 none, 1 the
+    ensemble, 2 the completion pass.
+    """
+    labels, n_agree, best = ensemble.predict(frames, return_evidence=True)
+    source = [np.where(lab >= 0, 1, 0).astype(np.int8) for lab in labels]
+    if completion is not None and frames:
+        completed = _complete(completion, frames, labels)
+        for i, (before, after) in enumerate(zip(labels, completed)):
+            src = source[i]
+            src[(after >= 0) & (before < 0)] = 2
+            src[(after != before) & (before >= 0)] = np.where(after[(after != before) & (before >= 0)] >= 0, 2, 0)
+        labels = completed
+    return labels, n_agree, best, source
+
+
+class MarkerLabeler(TransformerMixin, BaseEstimator):
+    """Label the points of motion-capture frames with the markers of a model.
+
+    ``fit`` learns from labeled frames (points and the marker of each
+    point); ``predict`` labels new frames, point by point, ``-1`` for a
+    point that is no marker; ``transform`` gives the labeled markers'
+    coordinates as a table, NaN for markers declared occluded, so that a
+    Pipeline can go from raw clouds to any scikit-learn model.
+
+    Labeling runs the ensemble of partial solvers of
+    :class:`~sklearn_mocap.ensemble.PartialSolverEnsembleSearch` (its
+    proposals merged through the labeling matrix) and, with
+    ``complete=True``, a completion pass for the markers it left occluded
+    (see :meth:`~sklearn_mocap.solver.PartialSolver.complete`): the
+    ensemble's labels stay fixed, only the points still unlabeled are
+    searched, and a marker gets a point only where every best labeling
+    accepted by the full model's verifier gives it that point.
+
+    Parameters
+    ----------
+    markers : str, sequence of str or MarkerModel, default='helen-hayes'
+        The marker model: a known name, marker names, or a model.
+    vertical_axis : {'x', 'y', 'z'}, int or None, default='z'
+        The capture's vertical axis (``None``: the model's own).
+    target_hit_rate : float or array-like of shape (n_markers,), default=0.9999
+        Hit rate a partial solver must reach on held-out people for its
+        labels of a marker to be trusted (the paper's τ_i).
+    strategy : str or BaseSearchStrategy, default='greedy-bottom-up'
+        How the ensemble's partial solvers are searched:
+        ``'greedy-bottom-up'``, ``'greedy-top-down'``, ``'genetic'`` or a
+        strategy object (see :mod:`sklearn_mocap.ensemble`).
+    complete : bool, default=True
+        Run the completion pass after the ensemble. Setting it to False on
+        a labeler fitted with it labels with the ensemble alone.
+    n_occlusions : int, default=4
+        Occlusions simulated per frame when hit rates are measured and when
+        hard negatives are mined.
+    max_solver_size : int or None, default=6
+        Largest partial solver of the ensemble.
+    verifier : GeometricAdaBoostVerifier or None, default=None
+        Template of the ensemble's verifiers (``None``: the ensemble's default).
+    completion_solver : PartialSolver or None, default=None
+        Template of the completion solver, fitted on the full model.
+        ``None``: ``PartialSolver(max_occluded=n_markers)`` with
+        ``n_occlusions`` as above and the verifier
+        ``GeometricAdaBoostVerifier(feature_kinds='all', tolerance=0.5,
+        target_false_acceptance=1e-4, max_features=1200)``. Measured on
+        gait-mcgill (4 occlusions per frame, people not trained on, fold 0):
+        the completion search alone labels 85 % of the present markers at
+        tolerance 0.5 with 0.17 % false assignments, 61 % at tolerance 1.0
+        (the wide intervals leave many equally good labelings) and 82 % with
+        0.57 % at 0.25 (true labelings start to fail a check).
+    random_state : int, RandomState instance or None, default=None
+    n_jobs : int or None, default=None
+        Parallel candidate evaluation in ``fit`` and chunks of frames in
+        ``predict``/``transform`` (scikit-learn's ``Parallel``: a
+        ``joblib.parallel_backend('dask')`` spreads them over a cluster).
+        Results do not depend on it.
+    verbose : int, default=0
+        Progress of the fit (the ensemble search prints its rounds).
+
+    Attributes
+    ----------
+    model_ : MarkerModel
+    ensemble_ : PartialSolverEnsembleSearch
+    completion_ : PartialSolver or None
+        The completion solver (``complete=True``), fitted on the people
+        that fitted the ensemble's verifiers.
+    completion_hit_rates_ : ndarray of shape (n_markers,) or None
+        Per marker, the share of the labels the completion pass adds that
+        are right, on the ensemble's validation frames (other people):
+        the confidence of a completed label.
+    n_features_in_ : int
+        ``3 * n_markers``: the width of the table ``transform`` returns.
+    fit_seconds_ : float
+
+    Examples
+    --------
+    >>> from sklearn_mocap import MarkerLabeler
+    >>> from sklearn_mocap.datasets import make_synthetic_gait
+    >>> from sklearn_mocap.ensemble import GreedyBottomUp
+    >>> data = make_synthetic_gait(n_people=4, n_frames_per_person=100, random_state=0)
+    >>> labeler = MarkerLabeler(target_hit_rate=0.9, strategy=GreedyBottomUp(max_candidates=8),
+    ...                         max_solver_size=4, random_state=0)
+    >>> labeler = labeler.fit(data.frames, data.labels, groups=data.groups)
+    >>> table = labeler.transform(data.frames[:2])
+    >>> table.shape, labeler.get_feature_names_out()[:3].tolist()
+    ((2, 45), ['LASI_x', 'LASI_y', 'LASI_z'])
+    """
+
+    _parameter_constraints: dict = {
+        "markers": [str, list, tuple, MarkerModel],
+        "vertical_axis": [None, StrOptions({"x", "y", "z"}), Interval(numbers.Integral, 0, 2, closed="both")],
+        "target_hit_rate": [Interval(numbers.Real, 0, 1, closed="both"), "array-like"],
+        "strategy": [StrOptions(set(STRATEGIES)), HasMethods(["search"])],
+        "complete": ["boolean"],
+        "n_occlusions": [Interval(numbers.Integral, 0, None, closed="left")],
+        "max_solver_size": [None, Interval(numbers.Integral, 2, None, closed="left")],
+        "verifier": [None, HasMethods(["fit", "predict"])],
+        "completion_solver": [None, HasMethods(["fit", "complete"])],
+        "random_state": ["random_state"],
+        "n_jobs": [None, numbers.Integral],
+        "verbose": ["verbose"],
+    }
+
+    def __init__(
+        self,
+        markers="helen-hayes",
+        vertical_axis="z",
+        target_hit_rate=0.9999,
+        strategy="greedy-bottom-up",
+        complete=True,
+        n_occlusions=4,
+        max_solver_size=6,
+        verifier=None,
+        completion_solver=None,
+        random_state=None,
+        n_jobs=None,
+        verbose=0,
+    ):
+        self.markers = markers
+        self.vertical_axis = vertical_axis
+        self.target_hit_rate = target_hit_rate
+        self.strategy = strategy
+        self.complete = complete
+        self.n_occlusions = n_occlusions
+        self.max_solver_size = max_solver_size
+        self.verifier = verifier
+        self.completion_solver = completion_solver
+        self.random_state = random_state
+        self.n_jobs = n_jobs
+        self.verbose = verbose
+
+    @_fit_context(prefer_skip_nested_validation=False)
+    def fit(self, X, y, groups=None):
+        """Learn the marker model's geometry from labeled frames.
+
+        Parameters
+        ----------
+        X : list of array-like of shape (n_points, 3) or padded 3-D array
+            Labeled frames: every point of each frame (markers of other
+            sets and stray points included, they teach nothing but harm
+            nothing).
+        y : list of array-like of shape (n_points,)
+            The marker of every point: index into the model or marker name,
+            ``-1`` (or ``None``) for a point that is no marker of the model.
+        groups : array-like of shape (n_frames,), default=None
+            The person of every frame. Hit rates are then measured on people
+            the verifiers never saw, which is what a new capture is.
+
+        Returns
+        -------
+        self : MarkerLabeler
+        """
+        tic = time.perf_counter()
+        model = get_marker_model(self.markers, self.vertical_axis)
+        frames, mask = check_frames(X, return_mask=True)
+        labels = check_labels(y, frames, model.n_markers, marker_names=model.names, mask=mask)
+        arrays, _ = frames_to_markers(frames, labels, model.n_markers)
+        rng = check_random_state(self.random_state)
+        ensemble_seed, completion_seed = rng.randint(np.iinfo(np.int32).max, size=2)
+        self.model_ = model
+        self.ensemble_ = PartialSolverEnsembleSearch(
+            verifier=self.verifier,
+            strategy=self.strategy,
+            target_hit_rate=self.target_hit_rate,
+            n_occlusions=self.n_occlusions,
+            max_solver_size=self.max_solver_size,
+            markers=model,
+            random_state=ensemble_seed,
+            n_jobs=self.n_jobs,
+            verbose=self.verbose,
+        ).fit(arrays, groups=groups)
+        self.completion_ = None
+        self.completion_hit_rates_ = None
+        if self.complete:
+            if self.completion_solver is None:
+                template = PartialSolver(
+                    verifier=_completion_verifier(), max_occluded=model.n_markers, n_occlusions=self.n_occlusions
+                )
+            else:
+                template = clone(self.completion_solver)
+            template.set_params(markers=model, subset=None, random_state=completion_seed, n_jobs=self.n_jobs)
+            fit_idx = self.ensemble_.fit_index_
+            fit_groups = None if groups is None else np.asarray(groups)[fit_idx]
+            if self.verbose:
+                print(f"[MarkerLabeler] fitting the completion solver on {fit_idx.size} frames")
+            self.completion_ = template.fit(arrays[fit_idx], groups=fit_groups)
+            self.completion_hit_rates_ = self._measure_completion()
+        self.n_features_in_ = 3 * model.n_markers
+        self.fit_seconds_ = time.perf_counter() - tic
+        if self.verbose:
+            print(f"[MarkerLabeler] fitted in {self.fit_seconds_:.0f} s")
+        return self
+
+    def _measure_completion(self):
+        """Per marker, the share of completed labels that are right on the ensemble's validation frames."""
+        points, offsets, truth = self.ensemble_._validation
+        frames = [points[offsets[i] : offsets[i + 1]] for i in range(len(offsets) - 1)]
+        before = self.ensemble_.predict(frames)
+        after = _complete(self.completion_, frames, before)
+        added = np.concatenate(after) if after else np.empty(0, dtype=np.int64)
+        was = np.concatenate(before) if before else np.empty(0, dtype=np.int64)
+        new = (added >= 0) & (was < 0)
+        n = self.model_.n_markers
+        total = np.bincount(added[new], minlength=n)
+        right = np.bincount(added[new & (added == truth)], minlength=n)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(total > 0, right / np.maximum(total, 1), np.nan)
+
+    def _label(self, X):
+        check_is_fitted(self)
+        frames = check_frames(X)
+        if not frames:
+            return [], [], [], []
+        chunks = [frames[i : i + _CHUNK_FRAMES] for i in range(0, len(frames), _CHUNK_FRAMES)]
+        # complete=False on a fitted labeler labels with the ensemble alone (the paper's method).
+        completion = self.completion_ if self.complete else None
+        if len(chunks) == 1:
+            outputs = [_label_chunk(self.ensemble_, completion, chunks[0])]
+        else:
+            outputs = Parallel(n_jobs=self.n_jobs)(
+                delayed(_label_chunk)(self.ensemble_, completion, chunk) for chunk in chunks
+            )
+        return tuple([row for out in outputs for row in out[k]] for k in range(4))
+
+    def predict(self, X):
+        """Label every point of every frame.
+
+        Parameters
+        ----------
+        X : list of array-like of shape (n_points, 3) or padded 3-D array
+            Unlabeled frames; a frame may be empty or hold any number of
+            points (ghosts, other marker sets).
+
+        Returns
+        -------
+        labels : list of ndarray of shape (n_points,)
+            Marker index of every point, ``-1`` for points left unlabeled.
+            Every input point comes back exactly once, in its order.
+        """
+        return self._label(X)[0]
+
+    def predict_confidence(self, X):
+        """Labels with a confidence per label, from the evidence behind it.
+
+        Parameters
+        ----------
+        X : list of array-like of shape (n_points, 3) or padded 3-D array
+
+        Returns
+        -------
+        labels : list of ndarray of shape (n_points,)
+            As :meth:`predict`.
+        confidence : list of ndarray of shape (n_points,)
+            For a label of the ensemble, the best hit rate among the partial
+            solvers that proposed it (measured on held-out people); for a
+            label of the completion pass, that pass's measured share of
+            right labels for the marker; NaN for unlabeled points.
+        n_solvers : list of ndarray of shape (n_points,)
+            Partial solvers that proposed the label (0 for completed labels
+            and unlabeled points).
+        """
+        labels, n_agree, best, source = self._label(X)
+        confidence = []
+        for lab, b, src in zip(labels, best, source):
+            conf = np.full(lab.shape, np.nan)
+            conf[src == 1] = b[src == 1]
+            if self.completion_hit_rates_ is not None:
+                conf[src == 2] = self.completion_hit_rates_[lab[src == 2]]
+            confidence.append(conf)
+        n_solvers = [np.where(src == 1, n, 0) for n, src in zip(n_agree, source)]
+        return labels, confidence, n_solvers
+
+    def transform(self, X):
+        """The labeled markers' coordinates, one row per frame.
+
+        Parameters
+        ----------
+        X : list of array-like of shape (n_points, 3) or padded 3-D array
+
+        Returns
+        -------
+        table : ndarray of shape (n_frames, 3 * n_markers)
+            ``x, y, z`` of every marker in model order (see
+            :meth:`get_feature_names_out`), NaN for markers declared
+            occluded. ``set_output(transform="pandas")`` gives a DataFrame.
+        """
+        frames = check_frames(X)
+        labels = self.predict(frames)
+        arrays, _ = frames_to_markers(frames, labels, self.model_.n_markers)
+        return arrays.reshape(len(frames), -1)
+
+    def fit_transform(self, X, y=None, groups=None):
+        """Fit on labeled frames, then return their labeled table (see :meth:`transform`)."""
+        return self.fit(X, y, groups=groups).transform(X)
+
+    def get_feature_names_out(self, input_features=None):
+        """Column names of :meth:`transform`: ``LASI_x, LASI_y, LASI_z, ...``.
+
+        Parameters
+        ----------
+        input_features : None
+            Ignored (the columns come from the marker model).
+
+        Returns
+        -------
+        names : ndarray of str of shape (3 * n_markers,)
+        """
+        check_is_fitted(self)
+        return np.array([f"{name}_{axis}" for name in self.model_.names for axis in "xyz"], dtype=object)
+
+    def score(self, X, y):
+        """Labeling F-score on labeled frames (higher is better).
+
+        The harmonic mean of the share of assignments that are right
+        (``1 - FA``) and the recall of present markers
+        (:func:`~sklearn_mocap.metrics.labeling_score`): labeling nothing
+        scores 0, and labeling everything is punished by its wrong
+        assignments. For FA, FO or recall alone pass
+        ``scoring="false_assignment_rate"`` etc. (see
+        :func:`sklearn_mocap.metrics.get_scorer`).
+
+        Parameters
+        ----------
+        X : list of array-like of shape (n_points, 3) or padded 3-D array
+        y : list of array-like of shape (n_points,)
+            True labels (indices or marker names, ``-1`` for no marker).
+
+        Returns
+        -------
+        score : float
+        """
+        frames, mask = check_frames(X, return_mask=True)
+        truth = check_labels(y, frames, self.model_.n_markers, marker_names=self.model_.names, mask=mask)
+        return labeling_score(truth, self.predict(frames))
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.two_d_array = False
+        tags.input_tags.three_d_array = True
+        tags.target_tags.required = True
+        tags.non_deterministic = False
+        return tags

@@ -1,0 +1,132 @@
+"""The occlusion-tolerant search kernel against its brute-force twin."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import naive
+from sklearn_mocap._kernels.boosting import feature_ranges
+from sklearn_mocap._kernels.completion import SEARCH_FIXED_REJECTED, complete_batch
+from sklearn_mocap._kernels.search import SEARCH_BUDGET_EXCEEDED
+from sklearn_mocap.features import build_feature_pool
+
+
+def _random_features(rng, n_markers, n_features, template, tolerance):
+    pool = build_feature_pool(n_markers)
+    pick = np.sort(rng.choice(pool.n_features, size=min(n_features, pool.n_features), replace=False))
+    kinds = np.ascontiguousarray(pool.kinds[pick])
+    tuples = np.ascontiguousarray(pool.tuples[pick])
+    jitter = template[None] + rng.normal(scale=tolerance, size=(30,) + template.shape)
+    lo, hi, _ = feature_ranges(jitter, kinds, tuples, 2)
+    return kinds, tuples, lo, hi
+
+
+def _run(frames, fixed, kinds, tuples, lo, hi, order, check_order, min_markers, max_occluded, budget=10**7,
+         candidates=None):
+    sizes = [len(f) for f in frames]
+    offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+    points = np.vstack(frames) if sum(sizes) else np.empty((0, 3))
+    mask = np.ones(len(points), np.bool_) if candidates is None else np.concatenate(candidates)
+    return complete_batch(
+        points, offsets, mask, np.asarray(fixed, dtype=np.int64), order, check_order, kinds, tuples, lo, hi, 2,
+        min_markers, max_occluded, budget, 4,
+    )
+
+
+@settings(max_examples=150)
+@given(
+    seed=st.integers(0, 10_000),
+    n_markers=st.integers(2, 5),
+    n_missing=st.integers(0, 2),
+    n_extra=st.integers(0, 2),
+    n_fixed=st.integers(0, 2),
+    max_occluded=st.integers(0, 5),
+    min_markers=st.integers(0, 3),
+)
+def test_kernel_agrees_with_brute_force(seed, n_markers, n_missing, n_extra, n_fixed, max_occluded, min_markers):
+    rng = np.random.RandomState(seed)
+    template = rng.normal(scale=100.0, size=(n_markers, 3))
+    kinds, tuples, lo, hi = _random_features(rng, n_markers, 14, template, 15.0)
+    # A cloud: the template moved a bit with some markers gone, plus stray points near it, shuffled.
+    present = np.sort(rng.choice(n_markers, n_markers - min(n_missing, n_markers), replace=False))
+    cloud = np.vstack([template[present] + rng.normal(scale=5.0, size=(present.size, 3)),
+                       template[rng.randint(n_markers, size=n_extra)] + rng.normal(scale=20.0, size=(n_extra, 3))])
+    perm = rng.permutation(len(cloud))
+    cloud = cloud[perm]
+    where = np.argsort(perm)  # where[i]: row of original point i in the shuffled cloud
+    fixed = np.full(n_markers, -1, dtype=np.int64)
+    for j in rng.permutation(present.size)[: min(n_fixed, present.size)]:
+        fixed[present[j]] = where[j]
+    order = rng.permutation(n_markers).astype(np.int64)
+    check_order = rng.permutation(kinds.size).astype(np.int64)
+    labels, best, n_best, sols, nodes, status = _run(
+        [cloud], fixed[None], kinds, tuples, lo, hi, order, check_order, min_markers, max_occluded
+    )
+    want, want_best, want_n = naive.complete_frame_naive(
+        cloud, np.ones(len(cloud), bool), fixed, kinds, tuples, lo, hi, 2, min_markers, max_occluded
+    )
+    if status[0] == SEARCH_FIXED_REJECTED:
+        # The fixed labels fail a check among themselves: the twin finds no labeling at all.
+        assert want_n == 0
+        np.testing.assert_array_equal(labels[0], fixed)
+        return
+    assert status[0] == 0
+    assert n_best[0] == want_n
+    assert best[0] == want_best
+    np.testing.assert_array_equal(labels[0], want)
+    # The stored solutions are best labelings that contain the fixed labels.
+    for row in sols[0, : min(n_best[0], 4)]:
+        assert (row >= 0).sum() == best[0]
+        np.testing.assert_array_equal(row[fixed >= 0], fixed[fixed >= 0])
+
+
+def test_an_occluded_marker_is_declared_and_the_rest_labeled():
+    rng = np.random.RandomState(3)
+    template = rng.normal(scale=100.0, size=(5, 3))
+    pool = build_feature_pool(5)
+    kinds, tuples = pool.kinds.copy(), pool.tuples.copy()
+    lo, hi, _ = feature_ranges(template[None] + rng.normal(scale=1.0, size=(30, 5, 3)), kinds, tuples, 2)
+    order = np.arange(5, dtype=np.int64)
+    check = np.arange(kinds.size, dtype=np.int64)
+    cloud = template[[4, 0, 2, 1]]  # marker 3 occluded
+    labels, best, n_best, *_ = _run([cloud], -np.ones((1, 5)), kinds, tuples, lo, hi, order, check, 3, 2)
+    assert labels[0].tolist() == [1, 3, 2, -1, 0]
+    assert best[0] == 4 and n_best[0] == 1
+    # Two equally good points for marker 0: it stays unlabeled, the others keep theirs.
+    twin = np.vstack([cloud, cloud[1] + 1e-3])
+    labels, *_ = _run([twin], -np.ones((1, 5)), kinds, tuples, lo, hi, order, check, 3, 2)
+    assert labels[0].tolist() == [-1, 3, 2, -1, 0]
+
+
+def test_empty_and_tiny_frames_and_the_node_budget():
+    rng = np.random.RandomState(4)
+    n = 6
+    pool = build_feature_pool(n)
+    kinds, tuples = pool.kinds[:8].copy(), pool.tuples[:8].copy()
+    lo, hi = np.full(8, -np.inf), np.full(8, np.inf)
+    order = np.arange(n, dtype=np.int64)
+    check = np.arange(8, dtype=np.int64)
+    frames = [np.empty((0, 3)), rng.normal(size=(1, 3)), rng.uniform(-1000, 1000, size=(200, 3))]
+    labels, best, n_best, _, nodes, status = _run(
+        frames, -np.ones((3, n)), kinds, tuples, lo, hi, order, check, 2, n, budget=20_000
+    )
+    assert labels[:2].tolist() == [[-1] * n, [-1] * n]
+    assert n_best[0] == 0 and n_best[1] == 0 and status[0] == 0 and status[1] == 0
+    assert status[2] == SEARCH_BUDGET_EXCEEDED and nodes[2] == 20_001
+    assert (labels[2] == -1).all()
+
+
+def test_candidates_restrict_the_searched_points():
+    rng = np.random.RandomState(5)
+    template = rng.normal(scale=100.0, size=(3, 3))
+    pool = build_feature_pool(3)
+    kinds, tuples = pool.kinds.copy(), pool.tuples.copy()
+    lo, hi, _ = feature_ranges(template[None] + rng.normal(scale=1.0, size=(30, 3, 3)), kinds, tuples, 2)
+    cloud = np.vstack([template, template + 0.01])
+    order = np.arange(3, dtype=np.int64)
+    check = np.arange(kinds.size, dtype=np.int64)
+    both, *_ = _run([cloud], -np.ones((1, 3)), kinds, tuples, lo, hi, order, check, 2, 3)
+    first, *_ = _run([cloud], -np.ones((1, 3)), kinds, tuples, lo, hi, order, check, 2, 3,
+                     candidates=[np.array([1, 1, 1, 0, 0, 0], bool)])
+    assert both[0].tolist() == [-1, -1, -1]
+    assert first[0].tolist() == [0, 1, 2]

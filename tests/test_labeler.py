@@ -1,0 +1,194 @@
+"""MarkerLabeler: the transformer users call, and how it composes with scikit-learn."""
+
+import pickle
+
+import joblib
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.base import clone
+from sklearn.frozen import FrozenEstimator
+from sklearn.impute import SimpleImputer
+from sklearn.linear_model import LogisticRegression
+from sklearn.model_selection import GridSearchCV, GroupKFold, cross_val_score, cross_validate
+from sklearn.pipeline import make_pipeline
+
+from sklearn_mocap import MarkerLabeler
+from sklearn_mocap.datasets import make_synthetic_gait
+from sklearn_mocap.ensemble import GreedyBottomUp
+from sklearn_mocap.metrics import false_assignment_rate, get_scorer, present_recall
+from sklearn_mocap.simulation import simulate_frames
+from sklearn_mocap.solver import PartialSolver
+
+
+def _quick(**params):
+    """A labeler with small search and mining budgets (seconds, not minutes)."""
+    defaults = dict(
+        target_hit_rate=0.9,
+        strategy=GreedyBottomUp(max_candidates=12),
+        max_solver_size=5,
+        completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=300, n_mining_rounds=2),
+        random_state=0,
+    )
+    defaults.update(params)
+    return MarkerLabeler(**defaults)
+
+
+@pytest.fixture(scope="module")
+def people():
+    return make_synthetic_gait(n_people=6, n_frames_per_person=300, random_state=1)
+
+
+@pytest.fixture(scope="module")
+def split(people):
+    groups = np.asarray(people.groups)
+    test = np.isin(groups, people.subjects[-2:])
+    train = np.flatnonzero(~test)
+    return train, np.flatnonzero(test), groups
+
+
+@pytest.fixture(scope="module")
+def fitted(people, split):
+    train, _, groups = split
+    return _quick().fit([people.frames[i] for i in train], [people.labels[i] for i in train], groups=groups[train])
+
+
+@pytest.fixture(scope="module")
+def held_out(people, split):
+    _, test, _ = split
+    return simulate_frames(people.marker_arrays[test], n_occlusions=3, n_ghosts=1, ghost_mode="volume", random_state=2)
+
+
+def test_every_point_comes_back_once_and_transform_names_the_columns(fitted, held_out):
+    frames, _ = held_out
+    labels = fitted.predict(frames)
+    assert [len(lab) for lab in labels] == [len(f) for f in frames]
+    for lab in labels:
+        used = lab[lab >= 0]
+        assert used.size == np.unique(used).size  # one point per marker at most
+    table = fitted.transform(frames)
+    names = fitted.get_feature_names_out()
+    assert table.shape == (len(frames), 45) and names.shape == (45,)
+    assert names[:3].tolist() == ["LASI_x", "LASI_y", "LASI_z"] and names[-1] == "RTOE_z"
+    # A labeled marker's columns hold its point; an occluded one is NaN.
+    i = next(i for i, lab in enumerate(labels) if (lab >= 0).any())
+    point = np.flatnonzero(labels[i] >= 0)[0]
+    marker = labels[i][point]
+    np.testing.assert_array_equal(table[i, 3 * marker : 3 * marker + 3], frames[i][point])
+    missing = np.setdiff1d(np.arange(15), labels[i])
+    assert np.isnan(table[i].reshape(15, 3)[missing]).all()
+
+
+def test_pandas_output(fitted, held_out):
+    frames, _ = held_out
+    table = fitted.set_output(transform="pandas").transform(frames[:5])
+    fitted.set_output(transform="default")
+    assert isinstance(table, pd.DataFrame)
+    assert list(table.columns[:3]) == ["LASI_x", "LASI_y", "LASI_z"] and table.shape == (5, 45)
+
+
+def test_empty_and_tiny_frames_are_labeled_not_errors(fitted):
+    frames = [np.empty((0, 3)), np.array([[0.0, 0.0, 1000.0]]), np.zeros((2, 3)) + [[0, 0, 900], [0, 100, 900]]]
+    labels = fitted.predict(frames)
+    assert [lab.tolist() for lab in labels] == [[], [-1], [-1, -1]]
+    assert np.isnan(fitted.transform(frames)).all()
+    assert fitted.predict([]) == []
+
+
+def test_completion_labels_more_without_more_false_assignments(fitted, held_out):
+    frames, truth = held_out
+    with_completion = fitted.predict(frames)
+    # complete=False on the fitted labeler: the ensemble alone, the paper's method.
+    ensemble_only = pickle.loads(pickle.dumps(fitted)).set_params(complete=False).predict(frames)
+    assert present_recall(truth, with_completion) > present_recall(truth, ensemble_only) + 0.1
+    assert false_assignment_rate(truth, with_completion) <= false_assignment_rate(truth, ensemble_only) + 0.01
+
+
+def test_confidence_comes_from_the_evidence(fitted, held_out):
+    frames, _ = held_out
+    labels, confidence, n_solvers = fitted.predict_confidence(frames)
+    flat_lab, flat_conf, flat_n = (np.concatenate(a) for a in (labels, confidence, n_solvers))
+    np.testing.assert_array_equal(flat_lab, np.concatenate(fitted.predict(frames)))
+    assert np.isnan(flat_conf[flat_lab < 0]).all()
+    labeled = flat_lab >= 0
+    assert ((flat_conf[labeled] >= 0) & (flat_conf[labeled] <= 1)).all()
+    # Ensemble labels carry their solvers' count, completed ones none.
+    assert (flat_n[~labeled] == 0).all()
+
+
+def test_bad_input_is_named(fitted, people):
+    with pytest.raises(ValueError, match="3"):
+        fitted.predict([np.zeros((4, 2))])
+    with pytest.raises(ValueError, match="NaN"):
+        fitted.predict([np.array([[np.nan, 0.0, 0.0]])])
+    with pytest.raises(ValueError, match="NOPE"):
+        _quick().fit(people.frames[:3], [np.array(["NOPE"] * len(f)) for f in people.frames[:3]])
+
+
+def test_clone_pickle_and_joblib_give_identical_predictions(fitted, held_out, tmp_path):
+    frames, _ = held_out
+    want = fitted.predict(frames)
+    params = fitted.get_params()
+    assert clone(fitted).get_params()["target_hit_rate"] == params["target_hit_rate"]
+    assert clone(fitted).set_params(target_hit_rate=0.5).target_hit_rate == 0.5
+    again = pickle.loads(pickle.dumps(fitted))
+    joblib.dump(fitted, tmp_path / "labeler.joblib")
+    loaded = joblib.load(tmp_path / "labeler.joblib")
+    for other in (again, loaded):
+        for a, b in zip(want, other.predict(frames)):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_n_jobs_does_not_change_the_result(people, split, held_out):
+    train, _, groups = split
+    frames, _ = held_out
+    fit_frames = [people.frames[i] for i in train[::4]]
+    fit_labels = [people.labels[i] for i in train[::4]]
+    one = _quick(n_jobs=1).fit(fit_frames, fit_labels, groups=groups[train[::4]])
+    two = _quick(n_jobs=2).fit(fit_frames, fit_labels, groups=groups[train[::4]])
+    many = frames * 2  # several chunks, so predict goes through Parallel
+    for a, b in zip(one.predict(many), two.predict(many)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_cross_validation_and_grid_search_by_person(people):
+    # Every fifth frame, and the completion pass only where a score needs it: composition is the point here.
+    frames, labels, groups = people.frames[::5], people.labels[::5], np.asarray(people.groups)[::5]
+    scoring = {"labeling_score": get_scorer("labeling_score"), "fa": get_scorer("false_assignment_rate")}
+    scores = cross_validate(_quick(), frames, labels, groups=groups, cv=GroupKFold(n_splits=2), scoring=scoring)
+    f_score, fa = scores["test_labeling_score"], scores["test_fa"]
+    assert f_score.shape == (2,) and ((f_score > 0.3) & (f_score <= 1)).all()
+    assert (fa <= 0).all() and (fa > -0.2).all()  # a negated loss, as sklearn's scorers want
+    assert cross_val_score(_quick(complete=False), frames, labels, groups=groups, cv=GroupKFold(n_splits=2)).shape == (2,)
+    search = GridSearchCV(_quick(complete=False), {"target_hit_rate": [0.9, 0.99]}, cv=GroupKFold(n_splits=2))
+    search.fit(frames, labels, groups=groups)
+    assert search.best_params_["target_hit_rate"] in (0.9, 0.99)
+    assert len(search.best_estimator_.predict(frames[:2])) == 2
+
+
+def test_pipelines_from_clouds(fitted, people, split):
+    train, _, groups = split
+    frames = [people.frames[i] for i in train]
+    # The labeler fitted in the pipeline on per-point labels, then an imputer on its table.
+    pipe = make_pipeline(_quick(complete=False), SimpleImputer(keep_empty_features=True))
+    pipe.fit(frames[::3], [people.labels[i] for i in train[::3]], markerlabeler__groups=groups[train[::3]])
+    table = pipe.transform(frames[:4])
+    assert table.shape == (4, 45) and not np.isnan(table).any()  # the imputer filled the occluded markers
+    # A fitted labeler frozen in front of a classifier of the frames (here: which person).
+    person = groups[train]
+    clf = make_pipeline(FrozenEstimator(fitted), SimpleImputer(), LogisticRegression(max_iter=2000))
+    clf.fit(frames, person)
+    assert clf.score(frames, person) > 0.5
+
+
+def test_labeling_spreads_over_a_dask_cluster(fitted, held_out):
+    distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed")
+    frames, _ = held_out
+    many = frames * 2  # several chunks of frames, one task each
+    want = fitted.predict(many)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
+        with distributed.Client(cluster):
+            with joblib.parallel_backend("dask"):
+                labels = pickle.loads(pickle.dumps(fitted)).set_params(n_jobs=2).predict(many)
+    for a, b in zip(want, labels):
+        np.testing.assert_array_equal(a, b)
