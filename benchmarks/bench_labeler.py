@@ -56,7 +56,7 @@ def rates(truth, labels, n_markers):
     }
 
 
-def one_core_speed(labeler, frames, n_frames=1000):
+def one_core_speed(labeler, frames, n_frames=500):
     """Frames/s on one core after a warm-up (numba compiled, caches filled)."""
     sample = frames[:n_frames]
     with numba_threads(1):
@@ -83,9 +83,10 @@ def main(argv=None):
     n_markers = len(names)
     rng = np.random.RandomState(0)
     rows = []
+    args.output.mkdir(parents=True, exist_ok=True)
     for fold, (train, test) in enumerate(GroupKFold(args.folds).split(arrays, groups=groups)):
         train = train[trials[train] != BAD_TRIAL]
-        labeler = MarkerLabeler(random_state=fold, n_jobs=args.n_jobs)
+        labeler = MarkerLabeler(random_state=fold, n_jobs=args.n_jobs, verbose=1)
         labeler.fit([gait.frames[i] for i in train], [gait.labels[i] for i in train], groups=groups[train])
         pick = np.sort(rng.choice(test, min(args.test_frames, test.size), replace=False))
         sim_frames, sim_truth = simulate_frames(arrays[pick], n_occlusions=args.occlusions, random_state=rng)
@@ -105,6 +106,7 @@ def main(argv=None):
                 rows.append({**base, "condition": condition, "completion": "on" if complete else "off",
                              **rates(truth, labels, n_markers), "frames/s (1 core)": speed})
                 print(pd.DataFrame([rows[-1]]).to_string(index=False), flush=True)
+        pd.DataFrame(rows).to_csv(args.output / "labeler.csv", index=False)  # partial results survive a stop
     table = pd.DataFrame(rows)
     args.output.mkdir(parents=True, exist_ok=True)
     table.to_csv(args.output / "labeler.csv", index=False)

@@ -22,7 +22,7 @@ from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
 from sklearn.utils.parallel import Parallel, delayed
 from sklearn.utils.validation import check_is_fitted
 
-from .ensemble import PartialSolverEnsembleSearch
+from .ensemble import GeneticSearch, GreedyBottomUp, GreedyTopDown, PartialSolverEnsembleSearch
 from .ensemble._strategies import STRATEGIES
 from .frames import check_frames, check_labels, frames_to_csr, frames_to_markers
 from .markers import MarkerModel, get_marker_model
@@ -34,6 +34,20 @@ __all__ = ["MarkerLabeler"]
 
 #: Frames per task when labeling goes through ``Parallel`` (results do not depend on it).
 _CHUNK_FRAMES = 512
+
+
+def _budgeted_strategy(name):
+    """The strategy a name gives the labeler: the ensemble's own, with a candidate budget.
+
+    About 170-200 candidate subsets each, so that a fit on the 12 gait-mcgill
+    people stays within minutes on two cores (the strategies' own defaults
+    search thousands).
+    """
+    if name == "greedy-bottom-up":
+        return GreedyBottomUp(max_candidates=30)
+    if name == "greedy-top-down":
+        return GreedyTopDown(max_evaluations=200)
+    return GeneticSearch(population_size=20, n_generations=8)
 
 
 def _completion_verifier():
@@ -119,8 +133,11 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         labels of a marker to be trusted (the paper's τ_i).
     strategy : str or BaseSearchStrategy, default='greedy-bottom-up'
         How the ensemble's partial solvers are searched:
-        ``'greedy-bottom-up'``, ``'greedy-top-down'``, ``'genetic'`` or a
-        strategy object (see :mod:`sklearn_mocap.ensemble`).
+        ``'greedy-bottom-up'`` (``GreedyBottomUp(max_candidates=30)``),
+        ``'greedy-top-down'`` (``GreedyTopDown(max_evaluations=200)``),
+        ``'genetic'`` (``GeneticSearch(population_size=20, n_generations=8)``),
+        budgets that keep a fit within minutes, or a strategy object of
+        your own (see :mod:`sklearn_mocap.ensemble`).
     complete : bool, default=True
         Run the completion pass after the ensemble. Setting it to False on
         a labeler fitted with it labels with the ensemble alone.
@@ -252,9 +269,10 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         rng = check_random_state(self.random_state)
         ensemble_seed, completion_seed = rng.randint(np.iinfo(np.int32).max, size=2)
         self.model_ = model
+        strategy = _budgeted_strategy(self.strategy) if isinstance(self.strategy, str) else self.strategy
         self.ensemble_ = PartialSolverEnsembleSearch(
             verifier=self.verifier,
-            strategy=self.strategy,
+            strategy=strategy,
             target_hit_rate=self.target_hit_rate,
             n_occlusions=self.n_occlusions,
             max_solver_size=self.max_solver_size,

@@ -56,6 +56,17 @@ SEARCH_FIXED_REJECTED = 2
 _CHUNK = 32
 
 
+@njit(cache=True, inline="always")
+def _closing_depth(tuples, f, position):
+    # Depth of the last of feature f's markers the search assigns; -1 when all are fixed.
+    last = -1
+    for s in range(4):
+        t = tuples[f, s]
+        if t >= 0 and position[t] > last:
+            last = position[t]
+    return last
+
+
 @njit(cache=True)
 def _complete_into(
     cloud, candidates, fixed, order, check_order, kinds, tuples, lower, upper, axis, min_markers, max_occluded,
@@ -99,11 +110,7 @@ def _complete_into(
         close_ptr[d] = 0
     for c in range(n_features):
         f = check_order[c]
-        last = -1
-        for s in range(4):
-            t = tuples[f, s]
-            if t >= 0 and position[t] > last:
-                last = position[t]
+        last = _closing_depth(tuples, f, position)
         if last < 0:
             # Every marker fixed: the fixed labels must pass it.
             i2 = tuples[f, 2]
@@ -120,11 +127,7 @@ def _complete_into(
         close_ptr[d + 2] += close_ptr[d + 1]
     for c in range(n_features):  # counting sort, stable: the priority order within a depth
         f = check_order[c]
-        last = -1
-        for s in range(4):
-            t = tuples[f, s]
-            if t >= 0 and position[t] > last:
-                last = position[t]
+        last = _closing_depth(tuples, f, position)
         if last >= 0:
             close_idx[close_ptr[last + 1]] = f
             close_ptr[last + 1] += 1

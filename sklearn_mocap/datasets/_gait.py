@@ -102,7 +102,9 @@ def load_gait(
         frame_index : ndarray of int64, shape (n_frames,)
             Index of every frame inside its trial, from 0.
         marker_names : tuple of str
+            The model's marker names, in model order.
         model : MarkerModel
+            The marker model read.
         subjects : list of str
             Sorted unique subjects loaded.
         trial_names : list of str

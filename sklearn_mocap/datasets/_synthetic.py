@@ -452,7 +452,9 @@ def make_synthetic_gait(
         frame_index : ndarray of int of shape (n_frames,)
             Frame number within its trial, from 0.
         marker_names : tuple of str
+            The model's marker names, in model order.
         model : MarkerModel
+            The marker model generated.
         subjects : list of str
             The person ids in order.
         trial_names : list of str
@@ -461,7 +463,9 @@ def make_synthetic_gait(
             Per person: leg length, pelvis width (mm), walking speed (mm/s),
             cadence (steps/min), stride length (mm).
         rate : float
+            Frame rate in Hz.
         DESCR : str
+            A description of the data set.
 
     Examples
     --------
