@@ -159,7 +159,6 @@ def _label(args) -> int:
 
 def _evaluate(args) -> int:
     from .frames import frames_to_markers
-    from .metrics import false_assignment_rate, false_occlusion_rate, labeling_report, present_recall
     from .simulation import simulate_frames
 
     labeler = _load_labeler(args.model)
@@ -177,25 +176,31 @@ def _evaluate(args) -> int:
         truth += list(lab)
     what = (f"{args.occlusions} simulated occlusions and {args.ghosts} ghosts per frame"
             if args.occlusions or args.ghosts else "raw clouds")
+    _label_and_report(labeler, frames, truth, f"{len(frames)} frames of {len(args.trials)} trials ({what})")
+    return 0
+
+
+def _label_and_report(labeler, frames, truth, what):
+    """Label ``frames``, then print the per-marker table and one line of totals with the speed."""
+    from .metrics import false_assignment_rate, false_occlusion_rate, labeling_report, present_recall
+
+    names = labeler.model_.names
     tic = time.perf_counter()
     labels = labeler.predict(frames)
     seconds = time.perf_counter() - tic
-    report = labeling_report(truth, labels, model.names)
+    report = labeling_report(truth, labels, names)
     print(report[["FA #", "FA %", "FO #", "FO %", "recall %"]].round(3).to_string())
     print(
-        f"\n{len(frames)} frames of {len(args.trials)} trials ({what}): "
-        f"FA {false_assignment_rate(truth, labels):.3%}, "
-        f"FO {false_occlusion_rate(truth, labels, model.n_markers):.2%}, "
+        f"\n{what}: FA {false_assignment_rate(truth, labels):.3%}, "
+        f"FO {false_occlusion_rate(truth, labels, len(names)):.2%}, "
         f"recall {present_recall(truth, labels):.2%}; {len(frames) / max(seconds, 1e-9):,.0f} frames/s."
     )
-    return 0
 
 
 def _demo(args) -> int:
     from .datasets import make_synthetic_gait
     from .ensemble import GreedyBottomUp
     from .labeler import MarkerLabeler
-    from .metrics import false_assignment_rate, false_occlusion_rate, labeling_report, present_recall
     from .simulation import simulate_frames
 
     people = make_synthetic_gait(n_people=args.people, n_frames_per_person=args.frames, random_state=args.seed)
@@ -224,16 +229,9 @@ def _demo(args) -> int:
         ghost_mode="volume", rigid_motion=True, random_state=args.seed,
     )
     labeler.predict(frames[:10])  # compile before timing
-    tic = time.perf_counter()
-    labels = labeler.predict(frames)
-    seconds = time.perf_counter() - tic
-    report = labeling_report(truth, labels, people.marker_names)
-    print(report[["FA #", "FA %", "FO #", "FO %", "recall %"]].round(2).to_string())
-    print(
-        f"\n{len(frames)} held-out frames, {args.occlusions} occlusions and {args.ghosts} ghosts each: "
-        f"FA {false_assignment_rate(truth, labels):.2%}, "
-        f"FO {false_occlusion_rate(truth, labels, len(people.marker_names)):.2%}, "
-        f"recall {present_recall(truth, labels):.2%}; {len(frames) / seconds:,.0f} frames/s."
+    _label_and_report(
+        labeler, frames, truth,
+        f"{len(frames)} held-out frames, {args.occlusions} occlusions and {args.ghosts} ghosts each",
     )
     return 0
 
