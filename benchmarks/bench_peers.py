@@ -38,7 +38,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 import time
 from datetime import datetime
@@ -51,6 +50,7 @@ from threadpoolctl import threadpool_limits
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from bench_ensemble import cpu_model  # noqa: E402
 from frozen import MISLABELED_TRIAL, condition_name, gait_frozen_folds  # noqa: E402
 from peers import DistanceRangeTemplate, PointClassifierHungarian, TemplateHungarian  # noqa: E402
 
@@ -86,16 +86,6 @@ DESCRIPTIONS = {
 }
 N_MARKERS = 15
 WARM_UP_FRAMES = 20
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def _load_average() -> str:
@@ -266,7 +256,7 @@ def write_report(args, data, folds, results, methods, started, elapsed, load_bef
     lines = [
         "# Peer labelers on frozen test frames (issue 7)",
         "",
-        f"{started:%Y-%m-%d %H:%M}, {_cpu_model()}, {os.cpu_count()} cores, load average before/after "
+        f"{started:%Y-%m-%d %H:%M}, {cpu_model()}, {os.cpu_count()} cores, load average before/after "
         f"{load_before} / {_load_average()} (the machine is shared: timings are indicative). "
         f"Total run time {elapsed / 60:.1f} min.",
         "",
@@ -342,7 +332,7 @@ def write_report(args, data, folds, results, methods, started, elapsed, load_bef
 
     summary = {
         "date": started.isoformat(timespec="seconds"),
-        "machine": {"cpu": _cpu_model(), "cores": os.cpu_count(), "load_before": load_before, "load_after": _load_average()},
+        "machine": {"cpu": cpu_model(), "cores": os.cpu_count(), "load_before": load_before, "load_after": _load_average()},
         "command": command,
         "runtime_s": elapsed,
         "options": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},

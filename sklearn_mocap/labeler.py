@@ -80,9 +80,7 @@ def _complete(completion, frames, fixed):
         )
         labels = labels.copy()
         labels[redo] = again.labels
-    flat = np.full(len(points), -1, dtype=np.int64)
-    frame, marker = np.nonzero(labels >= 0)
-    flat[labels[frame, marker] + offsets[frame]] = completion.subset_[marker]
+    flat = completion._point_labels(labels, offsets)
     return [flat[offsets[i] : offsets[i + 1]] for i in range(len(frames))]
 
 

@@ -880,6 +880,13 @@ class PartialSolver(BaseEstimator):
             labels, best, n_best, solutions, nodes, status == SEARCH_BUDGET_EXCEEDED, status == SEARCH_FIXED_REJECTED
         )
 
+    def _point_labels(self, labels, offsets):
+        """Flat per-point full-model labels from per-frame marker -> point rows (``-1`` for none)."""
+        flat = np.full(offsets[-1], -1, dtype=np.int64)
+        frame, marker = np.nonzero(labels >= 0)
+        flat[labels[frame, marker] + offsets[frame]] = self.subset_[marker]
+        return flat
+
     def complete(self, frames, fixed=None, max_occluded=None):
         """Occlusion-tolerant search: the largest accepted labelings, and what they agree on.
 
@@ -940,9 +947,7 @@ class PartialSolver(BaseEstimator):
                 inside = points_with[position[lab[points_with]] >= 0]
                 local[i, position[lab[inside]]] = inside
         result = self._complete_csr(points, offsets, mask, local, max_occluded=max_occluded)
-        flat = np.full(len(points), -1, dtype=np.int64)
-        frame, marker = np.nonzero(result.labels >= 0)
-        flat[result.labels[frame, marker] + offsets[frame]] = self.subset_[marker]
+        flat = self._point_labels(result.labels, offsets)
         if fixed is not None:
             # Labels of markers outside the subset come back as they were given.
             given_flat = np.concatenate(given) if given else np.empty(0, dtype=np.int64)
