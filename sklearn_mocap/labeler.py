@@ -94,10 +94,10 @@ def _label_chunk(ensemble, completion, frames):
     source = [np.where(lab >= 0, 1, 0).astype(np.int8) for lab in labels]
     if completion is not None and frames:
         completed = _complete(completion, frames, labels)
-        for i, (before, after) in enumerate(zip(labels, completed)):
-            src = source[i]
-            src[(after >= 0) & (before < 0)] = 2
-            src[(after != before) & (before >= 0)] = np.where(after[(after != before) & (before >= 0)] >= 0, 2, 0)
+        for src, before, after in zip(source, labels, completed):
+            # Labels the pass added, or changed where it searched a frame again: now its own.
+            changed = after != before
+            src[changed] = np.where(after[changed] >= 0, 2, 0)
         labels = completed
     return labels, n_agree, best, source
 
