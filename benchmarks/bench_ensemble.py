@@ -17,7 +17,6 @@ left out of training; its frames stay in the test set.
 from __future__ import annotations
 
 import argparse
-import platform
 import time
 from datetime import date
 from pathlib import Path
@@ -25,6 +24,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from sklearn.model_selection import GroupKFold
+
+from common import cpu_model, markdown_table
 
 from sklearn_mocap.datasets import gait_mcgill_path, load_gait
 from sklearn_mocap.ensemble import GeneticSearch, GreedyBottomUp, GreedyTopDown, PartialSolverEnsembleSearch
@@ -41,26 +42,6 @@ def make_strategy(name, budget):
     if name == "greedy-top-down":
         return GreedyTopDown(max_evaluations=budget * 6)
     return GeneticSearch(population_size=budget, n_generations=10)
-
-
-def markdown_table(frame: pd.DataFrame, index=True) -> str:
-    """A DataFrame as a Markdown table (pandas' to_markdown needs tabulate, not a dependency)."""
-    frame = frame.reset_index() if index else frame
-    cells = [[f"{v:.3f}" if isinstance(v, float) else str(v) for v in row] for row in frame.itertuples(index=False)]
-    head = [str(c) for c in frame.columns]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    lines += ["| " + " | ".join(row) + " |" for row in cells]
-    return "\n".join(lines)
-
-
-def cpu_model():
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def main(argv=None):
@@ -135,8 +116,8 @@ def main(argv=None):
             f"of training; {args.occlusions} simulated occlusions per test frame; target hit rate "
             f"{args.target_hit_rate}. Paper (Table 3): FA {PAPER['FA %']} %, FO {PAPER['FO %']} %.\n\n"
         )
-        fh.write("## Folds\n\n" + markdown_table(folds, index=False) + "\n\n")
-        fh.write("## Per marker (all folds)\n\n" + markdown_table(report) + "\n")
+        fh.write("## Folds\n\n" + markdown_table(folds, digits=3) + "\n\n")
+        fh.write("## Per marker (all folds)\n\n" + markdown_table(report, digits=3, index=True) + "\n")
     print(f"wrote {stem}.md")
 
 

@@ -50,7 +50,8 @@ from threadpoolctl import threadpool_limits
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_ensemble import cpu_model  # noqa: E402
+from common import cpu_model, load_average, machine, markdown_table  # noqa: E402
+from fitted import CachedMarkerLabeler  # noqa: E402
 from frozen import MISLABELED_TRIAL, condition_name, gait_frozen_folds  # noqa: E402
 from peers import DistanceRangeTemplate, PointClassifierHungarian, TemplateHungarian  # noqa: E402
 
@@ -72,9 +73,12 @@ METHODS = {
     "point-classifier-1-stage": lambda seed: PointClassifierHungarian(n_stages=1, random_state=seed),
     "distance-range": lambda seed: DistanceRangeTemplate(),
     "distance-range-best-fit": lambda seed: DistanceRangeTemplate(ambiguity="best-fit"),
+    # Ours: one fit per fold shared with bench_paper.py (fitted.py's cache).
+    "sklearn-mocap": lambda seed: CachedMarkerLabeler(random_state=seed),
+    "sklearn-mocap-ensemble": lambda seed: CachedMarkerLabeler(completion=False, random_state=seed),
 }
 #: What runs without ``--methods`` (the 1-stage classifier is there for ablation).
-DEFAULT_METHODS = ("template-mean", "template-poses", "point-classifier", "distance-range", "distance-range-best-fit")
+DEFAULT_METHODS = ("sklearn-mocap", "sklearn-mocap-ensemble", "template-mean", "template-poses", "point-classifier", "distance-range", "distance-range-best-fit")
 #: One line per method for the report.
 DESCRIPTIONS = {
     "template-mean": "TemplateHungarian, one mean template, gate 250 mm (tuned; 100 mm gives 35 % recall)",
@@ -83,16 +87,11 @@ DESCRIPTIONS = {
     "point-classifier-1-stage": "PointClassifierHungarian, per-point features only",
     "distance-range": "DistanceRangeTemplate, ambiguous markers unlabeled",
     "distance-range-best-fit": "DistanceRangeTemplate, best-fitting maximal solution",
+    "sklearn-mocap": "MarkerLabeler defaults (ensemble + completion pass); fit s is the fit's own time (n_jobs=2 when bench_paper.py fitted it first)",
+    "sklearn-mocap-ensemble": "MarkerLabeler defaults, completion off (the paper's ensemble alone)",
 }
 N_MARKERS = 15
 WARM_UP_FRAMES = 20
-
-
-def _load_average() -> str:
-    try:
-        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
-    except OSError:
-        return "unknown"
 
 
 def _scores(truth, predicted) -> dict:
@@ -122,7 +121,8 @@ def run_task(method, fold, seed):
         model = METHODS[method](seed + fold.fold)
         tic = time.perf_counter()
         model.fit(fold.marker_arrays, groups=fold.train_groups)
-        fit_seconds = time.perf_counter() - tic
+        # A labeler from fitted.py's cache knows the time its fit took.
+        fit_seconds = getattr(model, "fit_seconds_", time.perf_counter() - tic)
         # Warm-up (numba compilation or cache load, first-call overheads).
         first = next(iter(fold.conditions.values()))
         model.predict(first.frames[:WARM_UP_FRAMES])
@@ -158,19 +158,6 @@ class _FoldTask:
         self.marker_arrays = data.marker_arrays[fold.train_index]
         self.train_groups = np.asarray(data.groups)[fold.train_index]
         self.conditions = fold.conditions
-
-
-def markdown_table(frame: pd.DataFrame, digits=2) -> str:
-    """A DataFrame as a Markdown table (pandas' to_markdown needs tabulate, not a dependency)."""
-    def cell(v):
-        if isinstance(v, (float, np.floating)):
-            return "" if np.isnan(v) else f"{v:.{digits}f}"
-        return str(v)
-
-    head = [str(c) for c in frame.columns]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
-    return "\n".join(lines)
 
 
 def pooled_table(results, folds, methods):
@@ -256,8 +243,8 @@ def write_report(args, data, folds, results, methods, started, elapsed, load_bef
     lines = [
         "# Peer labelers on frozen test frames (issue 7)",
         "",
-        f"{started:%Y-%m-%d %H:%M}, {cpu_model()}, {os.cpu_count()} cores, load average before/after "
-        f"{load_before} / {_load_average()} (the machine is shared: timings are indicative). "
+        f"{started:%Y-%m-%d %H:%M}, {machine()}, load average before/after "
+        f"{load_before} / {load_average()} (the machine is shared: timings are indicative). "
         f"Total run time {elapsed / 60:.1f} min.",
         "",
         f"Command: `{command}`",
@@ -271,8 +258,8 @@ def write_report(args, data, folds, results, methods, started, elapsed, load_bef
         f"frames for every condition of a fold), {min(occlusions)}-{max(occlusions)} markers removed uniformly, "
         f"{min(ghosts)}-{max(ghosts)} ghosts per frame in 'volume' mode (uniform in the frame's bounding box "
         "+200 mm), turned about the vertical axis and moved, points shuffled.",
-        f"- `real`: the held-out people's raw clouds as recorded (model markers with their real gaps plus the lab's "
-        f"other markers and unlabeled fragments), points shuffled"
+        "- `real`: the held-out people's raw clouds as recorded (model markers with their real gaps plus the lab's "
+        "other markers and unlabeled fragments), points shuffled"
         + (f", {args.max_real_frames} frames per fold" if args.max_real_frames else ", all frames")
         + ". `real-markers`: the same frames with only the 15 model markers.",
         "- The test frames are generated once from the seed (`benchmarks/frozen.py`) and every method labels "
@@ -332,7 +319,7 @@ def write_report(args, data, folds, results, methods, started, elapsed, load_bef
 
     summary = {
         "date": started.isoformat(timespec="seconds"),
-        "machine": {"cpu": cpu_model(), "cores": os.cpu_count(), "load_before": load_before, "load_after": _load_average()},
+        "machine": {"cpu": cpu_model(), "cores": os.cpu_count(), "load_before": load_before, "load_after": load_average()},
         "command": command,
         "runtime_s": elapsed,
         "options": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
@@ -364,7 +351,7 @@ def main(argv=None):
         parser.error("--name must start with 'peers' (the results folder names files by their script)")
     command = " ".join(["python benchmarks/bench_peers.py", *(sys.argv[1:] if argv is None else argv)])
 
-    started, load_before, tic = datetime.now(), _load_average(), time.perf_counter()
+    started, load_before, tic = datetime.now(), load_average(), time.perf_counter()
     data, folds = gait_frozen_folds(
         seed=args.seed, max_frames=args.max_frames, max_real_frames=args.max_real_frames,
         occlusions=args.occlusions, ghosts=args.ghosts,

@@ -44,6 +44,8 @@ import sklearn
 from sklearn.base import clone
 from sklearn.model_selection import GroupKFold
 
+from common import cpu_model
+
 from sklearn_mocap.datasets import load_gait
 from sklearn_mocap.frames import markers_to_frames
 from sklearn_mocap.simulation import add_ghosts, occlude
@@ -52,17 +54,6 @@ from sklearn_mocap.utils import numba_threads
 
 MISLABELED_TRIAL = "HC040A/Straight/HC040A14"
 UNUSUAL_PERSON = "HC040A"
-
-
-def _cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def _outcome(result, labels, subset):
@@ -282,7 +273,7 @@ def main(argv=None):
         return
     meta = {
         "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
-        "cpu": _cpu_model(),
+        "cpu": cpu_model(),
         "nproc": os.cpu_count(),
         "python": platform.python_version(),
         "numba": numba.__version__,

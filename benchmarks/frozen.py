@@ -126,7 +126,7 @@ class FrozenFold:
     conditions: dict = field(default_factory=dict)
 
 
-def _digest(*parts) -> str:
+def content_digest(*parts) -> str:
     """A short content hash of arrays and plain values, for the cache key."""
     h = hashlib.sha1()
     for part in parts:
@@ -146,7 +146,7 @@ def _condition_seed(seed: int, fold: int, name: str) -> int:
 
 
 def _build(marker_arrays, groups, trials, raw_frames, raw_labels, *, seed, n_splits,
-           occlusions, ghosts, ghost_mode, max_frames, max_real_frames, rigid_motion,
+           occlusions, ghosts, ghost_mode, max_frames, repeats, max_real_frames, rigid_motion,
            exclude_from_training, vertical_axis):
     n_markers = marker_arrays.shape[1]
     complete = ~np.isnan(marker_arrays[:, :, 0]).any(axis=1)
@@ -162,6 +162,7 @@ def _build(marker_arrays, groups, trials, raw_frames, raw_labels, *, seed, n_spl
         candidates = test[complete[test]]
         if max_frames is not None and len(candidates) > max_frames:
             candidates = np.sort(pick_rng.choice(candidates, max_frames, replace=False))
+        candidates = np.tile(candidates, repeats)
         for n_occ in occlusions:
             for n_gh in ghosts:
                 name = condition_name(n_occ, n_gh)
@@ -239,7 +240,7 @@ def _load(path: Path):
 
 def frozen_folds(marker_arrays, groups, *, trials=None, raw_frames=None, raw_labels=None, seed=0,
                  n_splits=4, occlusions=range(6), ghosts=range(4), ghost_mode="volume",
-                 max_frames=500, max_real_frames=None, rigid_motion=True,
+                 max_frames=500, repeats=1, max_real_frames=None, rigid_motion=True,
                  exclude_from_training=(MISLABELED_TRIAL,), vertical_axis=2,
                  cache_dir=DEFAULT_CACHE_DIR):
     """Person-grouped folds with one frozen set of test frames per condition.
@@ -265,6 +266,10 @@ def frozen_folds(marker_arrays, groups, *, trials=None, raw_frames=None, raw_lab
     max_frames : int or None, default=500
         Complete held-out frames sampled per fold (without replacement) as the
         source of every simulated condition; ``None`` uses all.
+    repeats : int, default=1
+        Every source frame enters each simulated condition this many times,
+        each time with its own occlusions, ghosts and motion (the paper's
+        16,384 test frames are more than the held-out people's frames).
     max_real_frames : int or None, default=None
         Raw clouds sampled per fold for ``"real"``; ``None`` uses all of the
         held-out people's frames.
@@ -288,7 +293,7 @@ def frozen_folds(marker_arrays, groups, *, trials=None, raw_frames=None, raw_lab
         raise ValueError("Give both raw_frames and raw_labels, or neither.")
     options = dict(
         seed=int(seed), n_splits=int(n_splits), occlusions=tuple(int(o) for o in occlusions),
-        ghosts=tuple(int(g) for g in ghosts), ghost_mode=ghost_mode, max_frames=max_frames,
+        ghosts=tuple(int(g) for g in ghosts), ghost_mode=ghost_mode, max_frames=max_frames, repeats=int(repeats),
         max_real_frames=max_real_frames, rigid_motion=bool(rigid_motion),
         exclude_from_training=tuple(exclude_from_training), vertical_axis=int(vertical_axis),
     )
@@ -296,7 +301,7 @@ def frozen_folds(marker_arrays, groups, *, trials=None, raw_frames=None, raw_lab
     if raw_frames is not None:
         raw_points, raw_offsets = frames_to_csr(raw_frames, check=False)
         raw_key = (raw_points, raw_offsets, np.concatenate([np.asarray(l) for l in raw_labels]))
-    key = _digest(_FORMAT_VERSION, marker_arrays, groups.astype(str),
+    key = content_digest(_FORMAT_VERSION, marker_arrays, groups.astype(str),
                   trials.astype(str) if trials is not None else None, *raw_key, sorted(options.items()))
     if key in _MEMORY_CACHE:
         return _MEMORY_CACHE[key]

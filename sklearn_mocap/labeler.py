@@ -246,8 +246,8 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         ----------
         X : list of array-like of shape (n_points, 3) or padded 3-D array
             Labeled frames: every point of each frame (markers of other
-            sets and stray points included, they teach nothing but harm
-            nothing).
+            sets and stray points included: the fit uses the model's
+            markers only).
         y : list of array-like of shape (n_points,)
             The marker of every point: index into the model or marker name,
             ``-1`` (or ``None``) for a point that is no marker of the model.

@@ -90,6 +90,11 @@ def test_docs_build(tmp_path):
         _require(module)
     source = tmp_path / "docs"
     shutil.copytree(DOCS, source, ignore=shutil.ignore_patterns(*_GENERATED))
+    # The user guide shows figures the benchmarks wrote (../../benchmarks/results/*.png).
+    figures = tmp_path / "benchmarks" / "results"
+    figures.mkdir(parents=True)
+    for png in (DOCS.parent / "benchmarks" / "results").glob("*.png"):
+        shutil.copy(png, figures)
     command = [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html"]
     if os.environ.get("SKLEARN_MOCAP_DOCS_NO_GALLERY"):
         command += ["-D", "plot_gallery=0"]
@@ -101,3 +106,28 @@ def test_docs_build(tmp_path):
     )
     assert (tmp_path / "html" / "index.html").is_file()
     assert (tmp_path / "html" / "api.html").is_file()
+
+
+README = DOCS.parent / "README.md"
+
+
+@pytest.mark.skipif(not README.is_file(), reason="no README.md beside docs/")
+def test_readme_numbers_come_from_benchmark_results():
+    """Every number of a README results row is in the benchmark result file the row names.
+
+    The README's "Where it stands" table quotes measurements; a number that
+    the named file does not contain (typed by hand, or from an older run)
+    fails here.
+    """
+    rows = [line for line in README.read_text().splitlines()
+            if line.startswith("|") and "benchmarks/results/" in line]
+    assert rows, "the README quotes no benchmark result"
+    for line in rows:
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        files = re.findall(r"benchmarks/results/[\w.-]+\.md", cells[-1])
+        assert files, f"no result file named in: {line}"
+        text = "".join((DOCS.parent / f).read_text() for f in files)
+        for number in re.findall(r"\d[\d,]*(?:\.\d+)?", cells[1]):
+            number = number.rstrip(",")
+            found = number in text or number.replace(",", "") in text  # 30,776 or 30776
+            assert found, f"{number} (README: {cells[0]!r}) is not in {files}"
