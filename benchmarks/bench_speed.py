@@ -14,11 +14,11 @@
   process with ``n_jobs=2``; its peak memory is the resident set of that
   process and of its largest worker (``ru_maxrss``).
 
-    python benchmarks/bench_speed.py            # about 9 minutes on 2 cores
+    python benchmarks/bench_speed.py            # about 7 minutes on 2 cores
     python benchmarks/bench_speed.py --quick    # small sizes: a smoke run
 
-Results: ``benchmarks/results/speed.md`` and ``speed.csv``
-(``--quick``: ``speed-quick.*``).
+Results: ``benchmarks/results/speed.md``, ``speed-labeling.csv`` and
+``speed-fit.csv`` (``--quick``: ``speed-quick*``).
 """
 
 from __future__ import annotations
