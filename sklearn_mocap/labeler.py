@@ -62,11 +62,7 @@ def _complete(completion, frames, fixed):
     points, offsets = frames_to_csr(frames, check=False)
     n = completion.subset_.size
     given = np.concatenate(fixed) if fixed else np.empty(0, dtype=np.int64)
-    local = np.full((len(frames), n), -1, dtype=np.int64)
-    frame_of = np.repeat(np.arange(len(frames)), np.diff(offsets))
-    labeled = np.flatnonzero(given >= 0)
-    local[frame_of[labeled], given[labeled]] = labeled - offsets[frame_of[labeled]]
-    mask = given < 0
+    mask, local = completion._fixed_state(given, offsets)
     result = completion._complete_csr(points, offsets, mask, local, max_occluded=n)
     labels = result.labels
     redo = np.flatnonzero(result.fixed_rejected)

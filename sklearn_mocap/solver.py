@@ -887,6 +887,23 @@ class PartialSolver(BaseEstimator):
         flat[labels[frame, marker] + offsets[frame]] = self.subset_[marker]
         return flat
 
+    def _fixed_state(self, given, offsets):
+        """The completion search's start from given per-point labels: the twin of :meth:`_point_labels`.
+
+        ``given`` holds flat full-model labels (``-1`` for none). Returns the
+        points the search may still use (those without a label) and, per frame,
+        the point of every subset marker given (``-1`` for none).
+        """
+        n_frames = len(offsets) - 1
+        position = np.full(self.model_.n_markers, -1, dtype=np.int64)
+        position[self.subset_] = np.arange(self.subset_.size)
+        frame_of = np.repeat(np.arange(n_frames), np.diff(offsets))
+        labeled = np.flatnonzero(given >= 0)
+        inside = labeled[position[given[labeled]] >= 0]
+        local = np.full((n_frames, self.subset_.size), -1, dtype=np.int64)
+        local[frame_of[inside], position[given[inside]]] = inside - offsets[frame_of[inside]]
+        return given < 0, local
+
     def complete(self, frames, fixed=None, max_occluded=None):
         """Occlusion-tolerant search: the largest accepted labelings, and what they agree on.
 
@@ -935,22 +952,15 @@ class PartialSolver(BaseEstimator):
         n_frames = len(frames)
         if max_occluded is None:
             max_occluded = self.max_occluded if self.max_occluded > 0 else self.subset_.size
-        local = np.full((n_frames, self.subset_.size), -1, dtype=np.int64)
-        mask = np.ones(len(points), dtype=np.bool_)
+        given_flat = np.full(len(points), -1, dtype=np.int64)
         if fixed is not None:
             given = check_labels(fixed, frames, self.model_.n_markers, marker_names=self.model_.names, mask=padding)
-            position = np.full(self.model_.n_markers, -1, dtype=np.int64)
-            position[self.subset_] = np.arange(self.subset_.size)
-            for i, lab in enumerate(given):
-                points_with = np.flatnonzero(lab >= 0)
-                mask[offsets[i] + points_with] = False
-                inside = points_with[position[lab[points_with]] >= 0]
-                local[i, position[lab[inside]]] = inside
+            given_flat = np.concatenate(given) if given else given_flat
+        mask, local = self._fixed_state(given_flat, offsets)
         result = self._complete_csr(points, offsets, mask, local, max_occluded=max_occluded)
         flat = self._point_labels(result.labels, offsets)
         if fixed is not None:
             # Labels of markers outside the subset come back as they were given.
-            given_flat = np.concatenate(given) if given else np.empty(0, dtype=np.int64)
             outside = (given_flat >= 0) & (flat < 0)
             flat[outside] = given_flat[outside]
         return [flat[offsets[i] : offsets[i + 1]].copy() for i in range(n_frames)]
