@@ -49,7 +49,7 @@ import pandas as pd
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from common import load_average, machine, markdown_table  # noqa: E402
-from fitted import fitted_labeler  # noqa: E402
+from fitted import fitted_labeler, training_clutter  # noqa: E402
 from frozen import MISLABELED_TRIAL, condition_name, gait_frozen_folds  # noqa: E402
 
 from sklearn_mocap.metrics import (  # noqa: E402
@@ -87,14 +87,16 @@ PAPER_FO = np.array([[0.25, 0.52, 12.10, 16.40], [5.74, 14.30, 19.96, 21.76], [9
 def with_completion(labeler, donor):
     """``labeler`` (fitted with ``complete=False``) with the completion solver of ``donor``.
 
-    The completion solver is fitted on the ensemble's fit people with a seed
-    drawn from ``random_state``: for the same people, seed and ``n_occlusions``
-    it does not depend on the target, so this is what ``complete=True`` would fit.
+    The completion solver (and the twin that measures its hit rates on the
+    ensemble's validation people) is fitted on the same training frames with
+    a seed drawn from ``random_state``: for the same people, seed and
+    ``n_occlusions`` it does not depend on the target, so this is what
+    ``complete=True`` would fit.
     """
     if not np.array_equal(labeler.ensemble_.fit_index_, donor.ensemble_.fit_index_):
         raise RuntimeError("The two labelers were fitted on different people: the completion is not shared.")
     labeler.completion_ = donor.completion_
-    labeler.completion_hit_rates_ = labeler._measure_completion()
+    labeler.completion_hit_rates_ = donor.completion_hit_rates_
     return labeler.set_params(complete=True)
 
 
@@ -120,12 +122,13 @@ def label_folds(folds, data, targets, occlusions, n_jobs, verbose):
     for fold in folds:
         X = data.marker_arrays[fold.train_index]
         groups = np.asarray(data.groups)[fold.train_index]
-        default = fitted_labeler(X, groups, random_state=fold.fold, n_jobs=n_jobs, verbose=verbose)
+        clutter = training_clutter(data, fold.train_index)
+        default = fitted_labeler(X, groups, clutter=clutter, random_state=fold.fold, n_jobs=n_jobs, verbose=verbose)
         for target in targets:
             if target == DEFAULT_TARGET:
                 labeler, fit_seconds = default, default.fit_seconds_
             else:
-                labeler = fitted_labeler(X, groups, random_state=fold.fold, target_hit_rate=target,
+                labeler = fitted_labeler(X, groups, clutter=clutter, random_state=fold.fold, target_hit_rate=target,
                                          complete=False, n_jobs=n_jobs, verbose=verbose)
                 fit_seconds = labeler.fit_seconds_
                 labeler = with_completion(labeler, default)

@@ -36,6 +36,7 @@ peers-ablation``).
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import sys
@@ -51,7 +52,7 @@ from threadpoolctl import threadpool_limits
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from common import cpu_model, load_average, machine, markdown_table  # noqa: E402
-from fitted import CachedMarkerLabeler  # noqa: E402
+from fitted import CachedMarkerLabeler, training_clutter  # noqa: E402
 from frozen import MISLABELED_TRIAL, condition_name, gait_frozen_folds  # noqa: E402
 from peers import DistanceRangeTemplate, PointClassifierHungarian, TemplateHungarian  # noqa: E402
 
@@ -120,7 +121,8 @@ def run_task(method, fold, seed):
     with threadpool_limits(1), numba_threads(1):
         model = METHODS[method](seed + fold.fold)
         tic = time.perf_counter()
-        model.fit(fold.marker_arrays, groups=fold.train_groups)
+        extra = {"clutter": fold.clutter} if "clutter" in inspect.signature(model.fit).parameters else {}
+        model.fit(fold.marker_arrays, groups=fold.train_groups, **extra)
         # A labeler from fitted.py's cache knows the time its fit took.
         fit_seconds = getattr(model, "fit_seconds_", time.perf_counter() - tic)
         # Warm-up (numba compilation or cache load, first-call overheads).
@@ -151,11 +153,16 @@ def run_task(method, fold, seed):
 
 
 class _FoldTask:
-    """What a worker needs of a fold: training arrays and the frozen conditions (no full data set)."""
+    """What a worker needs of a fold: training arrays and the frozen conditions (no full data set).
+
+    ``clutter`` holds every training frame's recorded points that are no
+    model marker; only methods whose ``fit`` takes ``clutter`` get them.
+    """
 
     def __init__(self, fold, data):
         self.fold = fold.fold
         self.marker_arrays = data.marker_arrays[fold.train_index]
+        self.clutter = training_clutter(data, fold.train_index)
         self.train_groups = np.asarray(data.groups)[fold.train_index]
         self.conditions = fold.conditions
 

@@ -40,7 +40,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from common import load_average, machine, markdown_table  # noqa: E402
-from fitted import fitted_labeler  # noqa: E402
+from fitted import fitted_labeler, training_clutter  # noqa: E402
 from frozen import MISLABELED_TRIAL, gait_frozen_folds  # noqa: E402
 
 from sklearn_mocap.markers import HELEN_HAYES_NAMES  # noqa: E402
@@ -69,7 +69,7 @@ def labeling_speed(n_frames, n_raw_frames):
     data, folds = gait_frozen_folds(seed=2, occlusions=(0, 4), ghosts=(0,), max_frames=None, repeats=2)
     fold = folds[0]
     labeler = fitted_labeler(data.marker_arrays[fold.train_index], np.asarray(data.groups)[fold.train_index],
-                             random_state=fold.fold)
+                             clutter=training_clutter(data, fold.train_index), random_state=fold.fold)
     kinds = {"4 occlusions": (fold.conditions["o4-g0"], n_frames),
              "complete frames": (fold.conditions["o0-g0"], n_frames),
              "raw clouds": (fold.conditions["real"], n_raw_frames)}

@@ -6,7 +6,8 @@ paper reproduction (``bench_paper.py``), the peer comparison
 takes one to two minutes, so :func:`fitted_labeler` keeps every fitted
 labeler in a joblib file (by default under ``/tmp/sklearn_mocap_fitted``,
 ``SKLEARN_MOCAP_FIT_CACHE`` to move it) keyed by a hash of the training
-frames, the groups and the parameters. ``n_jobs`` is not part of the key: the
+frames (with their other points, see :func:`training_clutter`), the groups
+and the parameters. ``n_jobs`` is not part of the key: the
 fit gives the same labeler for any ``n_jobs`` (``tests/test_labeler.py``).
 
 The fit time reported by the scripts is the labeler's own ``fit_seconds_``,
@@ -30,7 +31,17 @@ from sklearn_mocap.frames import markers_to_frames
 #: Folder of the cached fitted labelers.
 DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn_mocap_fitted"))
 #: Bump when the labeler's fit changes in a way the parameters do not show.
-_FORMAT_VERSION = 1
+_FORMAT_VERSION = 2
+
+
+def training_clutter(data, index):
+    """Per training frame ``index`` of ``data``, its recorded points that are no model marker.
+
+    What a lab's labeled trials hold besides the model's markers (other
+    marker sets, fragments); ``MarkerLabeler`` mines its hard negatives
+    among them (``clutter_negatives``).
+    """
+    return [data.frames[i][np.asarray(data.labels[i]) < 0] for i in index]
 
 
 def _key_params(params: dict) -> list:
@@ -38,7 +49,8 @@ def _key_params(params: dict) -> list:
     return sorted((k, repr(v)) for k, v in params.items() if k not in ("n_jobs", "verbose"))
 
 
-def fitted_labeler(marker_arrays, groups, *, n_jobs=2, verbose=0, cache_dir=DEFAULT_CACHE_DIR, **params):
+def fitted_labeler(marker_arrays, groups, *, clutter=None, n_jobs=2, verbose=0, cache_dir=DEFAULT_CACHE_DIR,
+                   **params):
     """A ``MarkerLabeler(**params)`` fitted on labeled marker arrays, from the cache when it is there.
 
     Parameters
@@ -47,6 +59,9 @@ def fitted_labeler(marker_arrays, groups, *, n_jobs=2, verbose=0, cache_dir=DEFA
         Training frames, NaN for absent markers.
     groups : array-like of shape (n_frames,)
         Person of every frame.
+    clutter : list of ndarray of shape (k_i, 3), optional
+        Per frame, its points that are no model marker (label ``-1`` in the
+        training clouds), e.g. :func:`training_clutter`.
     n_jobs : int, default=2
         Used for a fit that is not cached yet.
     verbose : int, default=0
@@ -63,12 +78,16 @@ def fitted_labeler(marker_arrays, groups, *, n_jobs=2, verbose=0, cache_dir=DEFA
     """
     marker_arrays = np.asarray(marker_arrays, dtype=np.float64)
     groups = np.asarray(groups).astype(str)
-    key = content_digest(_FORMAT_VERSION, marker_arrays, groups, _key_params(params))
+    clutter = [] if clutter is None else [np.asarray(c, dtype=np.float64).reshape(-1, 3) for c in clutter]
+    key = content_digest(_FORMAT_VERSION, marker_arrays, groups, *clutter, _key_params(params))
     path = None if cache_dir is None else Path(cache_dir) / f"labeler-{key}.joblib"
     if path is not None and path.exists():
         labeler = joblib.load(path)
     else:
         frames, labels = markers_to_frames(marker_arrays, shuffle=False)
+        if clutter:
+            frames = [np.concatenate([f, c]) for f, c in zip(frames, clutter)]
+            labels = [np.concatenate([lab, np.full(len(c), -1)]) for lab, c in zip(labels, clutter)]
         labeler = MarkerLabeler(**params, n_jobs=n_jobs, verbose=verbose).fit(frames, labels, groups=groups)
         labeler.fit_n_jobs_ = n_jobs
         if path is not None:
@@ -100,8 +119,8 @@ class CachedMarkerLabeler:
         self.n_jobs = n_jobs
         self.params = params
 
-    def fit(self, marker_arrays, groups=None):
-        self.labeler_ = fitted_labeler(marker_arrays, groups, n_jobs=self.n_jobs, **self.params)
+    def fit(self, marker_arrays, groups=None, clutter=None):
+        self.labeler_ = fitted_labeler(marker_arrays, groups, clutter=clutter, n_jobs=self.n_jobs, **self.params)
         self.labeler_.set_params(complete=self.completion)
         #: The fit time measured when the labeler was fitted (not the cache's load time).
         self.fit_seconds_ = self.labeler_.fit_seconds_

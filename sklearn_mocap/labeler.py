@@ -153,6 +153,14 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         tolerance 0.5 with 0.17 % false assignments, 61 % at tolerance 1.0
         (the wide intervals leave many equally good labelings) and 82 % with
         0.57 % at 0.25 (true labelings start to fail a check).
+    clutter_negatives : bool, default=True
+        When the training frames hold points that are no marker of the
+        model (label ``-1``: the lab's other marker sets, fragments), the
+        completion solver's hard-negative mining searches every training
+        cloud with its own such points (the 8 nearest to its markers), so
+        that it learns to reject the wrong labelings they offer on real
+        captures. Training frames without such points, or ``False``: the
+        mining sees the markers and simulated ghosts only.
     random_state : int, RandomState instance or None, default=None
     n_jobs : int or None, default=None
         Parallel candidate evaluation in ``fit`` and chunks of frames in
@@ -167,12 +175,22 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
     model_ : MarkerModel
     ensemble_ : PartialSolverEnsembleSearch
     completion_ : PartialSolver or None
-        The completion solver (``complete=True``), fitted on the people
-        that fitted the ensemble's verifiers.
+        The completion solver (``complete=True``), fitted on all training
+        frames. Measured on gait-mcgill (4 person-grouped folds x 3 seeds,
+        2,000 frames with 4 occlusions and 500 raw clouds of held-out people
+        per fold): fitted on a fold's 9 training people instead of the
+        ensemble's 6 fit people, FA falls from 0.90 to 0.58 % and recall
+        rises from 81.2 to 85.1 % with 4 occlusions; on raw clouds FA falls
+        from 0.34 to 0.12 % and recall rises from 62.0 to 75.2 % (from 25 to
+        85 % on the fold whose fit people were least like its test people,
+        while two folds lose 4-7 points).
     completion_hit_rates_ : ndarray of shape (n_markers,) or None
         Per marker, the share of the labels the completion pass adds that
-        are right, on the ensemble's validation frames (other people):
-        the confidence of a completed label.
+        are right on the ensemble's validation frames (other people), the
+        confidence of a completed label. Measured with a twin of the
+        completion solver fitted on the ensemble's fit people only, so that
+        the validation people are new to it: a conservative estimate for
+        ``completion_``, which has seen more people.
     n_features_in_ : int
         ``3 * n_markers``: the width of the table ``transform`` returns.
     fit_seconds_ : float
@@ -201,6 +219,7 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         "max_solver_size": [None, Interval(numbers.Integral, 2, None, closed="left")],
         "verifier": [None, HasMethods(["fit", "predict"])],
         "completion_solver": [None, HasMethods(["fit", "complete"])],
+        "clutter_negatives": ["boolean"],
         "random_state": ["random_state"],
         "n_jobs": [None, numbers.Integral],
         "verbose": ["verbose"],
@@ -217,6 +236,7 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         max_solver_size=6,
         verifier=None,
         completion_solver=None,
+        clutter_negatives=True,
         random_state=None,
         n_jobs=None,
         verbose=0,
@@ -230,6 +250,7 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         self.max_solver_size = max_solver_size
         self.verifier = verifier
         self.completion_solver = completion_solver
+        self.clutter_negatives = clutter_negatives
         self.random_state = random_state
         self.n_jobs = n_jobs
         self.verbose = verbose
@@ -242,8 +263,8 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         ----------
         X : list of array-like of shape (n_points, 3) or padded 3-D array
             Labeled frames: every point of each frame (markers of other
-            sets and stray points included: the fit uses the model's
-            markers only).
+            sets and stray points included: with ``clutter_negatives=True``
+            they are hard negatives of the completion solver).
         y : list of array-like of shape (n_points,)
             The marker of every point: index into the model or marker name,
             ``-1`` (or ``None``) for a point that is no marker of the model.
@@ -259,7 +280,8 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         model = get_marker_model(self.markers, self.vertical_axis)
         frames, mask = check_frames(X, return_mask=True)
         labels = check_labels(y, frames, model.n_markers, marker_names=model.names, mask=mask)
-        arrays, _ = frames_to_markers(frames, labels, model.n_markers)
+        arrays, others = frames_to_markers(frames, labels, model.n_markers)
+        clutter = others if self.clutter_negatives and any(len(c) for c in others) else None
         rng = check_random_state(self.random_state)
         ensemble_seed, completion_seed = rng.randint(np.iinfo(np.int32).max, size=2)
         self.model_ = model
@@ -285,24 +307,31 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
             else:
                 template = clone(self.completion_solver)
             template.set_params(markers=model, subset=None, random_state=completion_seed, n_jobs=self.n_jobs)
-            fit_idx = self.ensemble_.fit_index_
-            fit_groups = None if groups is None else np.asarray(groups)[fit_idx]
             if self.verbose:
-                print(f"[MarkerLabeler] fitting the completion solver on {fit_idx.size} frames")
-            self.completion_ = template.fit(arrays[fit_idx], groups=fit_groups)
-            self.completion_hit_rates_ = self._measure_completion()
+                print(f"[MarkerLabeler] fitting the completion solver on all {len(arrays)} frames")
+            # All training people: the completion solver needs no held-out people of its own,
+            # and every person more widens what it accepts of new ones.
+            self.completion_ = clone(template).fit(arrays, groups=groups, clutter=clutter)
+            # Its confidence is measured by a twin that never saw the validation people.
+            fit_idx = self.ensemble_.fit_index_
+            twin = clone(template).fit(
+                arrays[fit_idx],
+                groups=None if groups is None else np.asarray(groups)[fit_idx],
+                clutter=None if clutter is None else [clutter[i] for i in fit_idx],
+            )
+            self.completion_hit_rates_ = self._measure_completion(twin)
         self.n_features_in_ = 3 * model.n_markers
         self.fit_seconds_ = time.perf_counter() - tic
         if self.verbose:
             print(f"[MarkerLabeler] fitted in {self.fit_seconds_:.0f} s")
         return self
 
-    def _measure_completion(self):
-        """Per marker, the share of completed labels that are right on the ensemble's validation frames."""
+    def _measure_completion(self, completion):
+        """Per marker, the share of labels ``completion`` adds that are right on the ensemble's validation frames."""
         points, offsets, truth = self.ensemble_._validation
         frames = [points[offsets[i] : offsets[i + 1]] for i in range(len(offsets) - 1)]
         before = self.ensemble_.predict(frames)
-        after = _complete(self.completion_, frames, before)
+        after = _complete(completion, frames, before)
         added = np.concatenate(after) if after else np.empty(0, dtype=np.int64)
         was = np.concatenate(before) if before else np.empty(0, dtype=np.int64)
         new = (added >= 0) & (was < 0)

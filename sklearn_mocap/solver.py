@@ -451,11 +451,14 @@ _MINING_NODE_BUDGET = 20_000
 _MIN_COMPLETION_MARKERS = 3
 
 
-def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0, min_occlusions=0):
+def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0, min_occlusions=0, clutter=None):
     """CSR clouds of training frames and their true labels (``-1`` for ghosts).
 
     Every frame gets ``min_occlusions``..``n_occlusions`` markers removed and
     0..``n_ghosts`` stray points ("volume" ghosts) added, uniformly.
+    ``clutter`` (one ``(k_i, 3)`` array per row of ``marker_arrays``, see
+    :func:`_check_clutter`) adds each picked frame's own recorded non-model
+    points, labelled ``-1``, shuffled in with the markers.
     """
     usable = np.flatnonzero((~np.isnan(marker_arrays[:, :, 0])).sum(axis=1) >= 2)
     pick = usable if usable.size <= n_frames else np.sort(rng.choice(usable, n_frames, replace=False))
@@ -465,9 +468,47 @@ def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0, min_o
     frames, labels = simulate_frames(
         marker_arrays[pick], n_occlusions=k, n_ghosts=ghosts, ghost_mode="volume", random_state=rng
     )
+    if clutter is not None:
+        frames, labels = _add_clutter(frames, labels, [clutter[i] for i in pick], rng)
     points, offsets = frames_to_csr(frames)
     truth = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
     return points, offsets, truth
+
+
+def _check_clutter(clutter, n_frames):
+    """Validate ``clutter``: one ``(k_i, 3)`` array of non-model points per training frame, or None."""
+    if clutter is None:
+        return None
+    if len(clutter) != n_frames:
+        raise ValueError(f"clutter must hold one array of points per frame ({n_frames}); got {len(clutter)}.")
+    out = []
+    for c in clutter:
+        c = np.asarray(c, dtype=np.float64).reshape(-1, 3)
+        out.append(np.ascontiguousarray(c[np.isfinite(c).all(axis=1)]))
+    return out
+
+
+#: Clutter points added to a mining cloud: those nearest to the frame's markers
+#: (the ones a wrong labeling can use; far ones only cost search nodes). 16
+#: measured worse than 8 on raw clouds (fold 3: recall 16 % against 34 %).
+_MAX_CLUTTER = 8
+
+
+def _add_clutter(frames, labels, clutter, rng):
+    """Each frame with its clutter points nearest to its markers (label ``-1``) appended, shuffled."""
+    out_frames, out_labels = [], []
+    for f, lab, c in zip(frames, labels, clutter):
+        if len(c) and len(f):
+            if len(c) > _MAX_CLUTTER:
+                near = np.sqrt(((c[:, None, :] - f[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+                c = c[np.sort(np.argsort(near, kind="stable")[:_MAX_CLUTTER])]
+            f = np.concatenate([f, c])
+            lab = np.concatenate([lab, np.full(len(c), -1, dtype=lab.dtype)])
+            order = rng.permutation(len(f))
+            f, lab = f[order], lab[order]
+        out_frames.append(f)
+        out_labels.append(lab)
+    return out_frames, out_labels
 
 
 def _default_verifier():
@@ -656,7 +697,7 @@ class PartialSolver(BaseEstimator):
         self.n_jobs = n_jobs
 
     @_fit_context(prefer_skip_nested_validation=False)
-    def fit(self, X, y=None, groups=None):
+    def fit(self, X, y=None, groups=None, clutter=None):
         """Fit the subset's verifier on marker arrays and order the search.
 
         Parameters
@@ -670,6 +711,14 @@ class PartialSolver(BaseEstimator):
             verifier keeps only features whose intervals carry over from
             some people to another (see ``min_group_acceptance`` of
             :class:`~sklearn_mocap.verifier.GeometricAdaBoostVerifier`).
+        clutter : sequence of array-like of shape (k_i, 3), default=None
+            Per frame, the recorded points of that frame that are no marker
+            of the model (the lab's other markers, fragments), in the frames'
+            coordinates. Hard-negative mining then searches each training
+            cloud with its own clutter added (the 8 points nearest to its
+            markers, besides the simulated ghosts), so that the verifier
+            learns to reject the real wrong labelings that other marker sets
+            offer. ``None``: markers and simulated ghosts only.
 
         Returns
         -------
@@ -687,6 +736,7 @@ class PartialSolver(BaseEstimator):
                 raise ValueError(
                     f"groups must hold one entry per frame ({marker_arrays.shape[0]}); got shape {groups.shape}."
                 )
+        clutter = _check_clutter(clutter, marker_arrays.shape[0])
         rng = check_random_state(self.random_state)
         seed_table, seed_verifier = rng.randint(np.iinfo(np.int32).max, size=2)
         # make_verifier_table's severities (2, 2, 3, 'random'), capped for two-marker subsets.
@@ -704,12 +754,14 @@ class PartialSolver(BaseEstimator):
         row_groups = None if groups is None else groups[details.frame]
         problem = self.verifier_._prepare(table, target, sample_weight=severity, groups=row_groups)
         self.verifier_._solve(problem)
-        mining = _mining_frames(marker_arrays, self.n_mining_frames, self.n_occlusions, rng, self.n_mining_ghosts)
+        mining = _mining_frames(
+            marker_arrays, self.n_mining_frames, self.n_occlusions, rng, self.n_mining_ghosts, clutter=clutter
+        )
         problem = self._mine(problem, mining)
         if self.max_occluded > 0:
             occluded = _mining_frames(
                 marker_arrays, self.n_mining_frames, max(self.n_occlusions, 1), rng, self.n_mining_ghosts,
-                min_occlusions=1,
+                min_occlusions=1, clutter=clutter,
             )
             self._mine_occluded(problem, occluded)
         self.hit_rates_ = None

@@ -34,7 +34,9 @@ def test_module_entry_point_shows_help():
 
 # --- train / label / evaluate on real trials -------------------------------------------
 
-TRAIN_PEOPLE = ["HC030A", "HC031A", "HC032A"]
+# Five people: trained on three, the completion solver's few checks leave the 59-point raw
+# clouds of a new person to a search that runs out of its node budget (no labels at all).
+TRAIN_PEOPLE = ["HC030A", "HC031A", "HC032A", "HC036A", "HC038A"]
 
 
 def _trial(root, person):

@@ -283,3 +283,29 @@ def test_real_frames_missing_a_marker_rarely_get_a_wrong_answer(gait_mcgill):
     wrong = answered & ~_exactly_right(labels, truth)
     assert wrong.mean() <= 0.03
     assert (~answered).mean() >= 0.95
+
+
+def test_mining_clouds_carry_each_frames_own_clutter():
+    from sklearn_mocap.solver import _MAX_CLUTTER, _mining_frames
+
+    rng = np.random.RandomState(0)
+    arrays = rng.normal(size=(6, 4, 3)) * 100
+    # Frame i's clutter: 12 points, the first 3 close to its markers, the rest 10 m away.
+    clutter = [np.r_[arrays[i, :3] + 5.0, rng.normal(size=(9, 3)) + 10_000] for i in range(6)]
+    points, offsets, truth = _mining_frames(arrays, 6, 0, np.random.RandomState(1), clutter=clutter)
+    assert len(offsets) == 7
+    for i in range(6):
+        cloud, lab = points[offsets[i] : offsets[i + 1]], truth[offsets[i] : offsets[i + 1]]
+        # The markers once each, then at most _MAX_CLUTTER clutter points, the nearest ones.
+        assert sorted(lab[lab >= 0].tolist()) == [0, 1, 2, 3]
+        assert (lab == -1).sum() == _MAX_CLUTTER
+        extra = cloud[lab == -1]
+        near = np.isclose(extra[:, None, :], clutter[i][None, :3]).all(axis=2).any(axis=1)
+        assert near.sum() == 3
+
+
+def test_fit_checks_clutter(people, split):
+    train, _ = split
+    solver = PartialSolver(verifier=_verifier(), subset=[0, 1, 2], n_mining_frames=50, random_state=0)
+    with pytest.raises(ValueError, match="clutter must hold one array of points per frame"):
+        solver.fit(people.marker_arrays[train], clutter=[np.zeros((1, 3))])
