@@ -257,10 +257,9 @@ def test_completion_on_real_people_not_trained_on(gait_mcgill):
     arrays = data.marker_arrays[test]
     complete = ~np.isnan(arrays[:, :, 0]).any(axis=1)
     occluded, occluded_truth = simulate_frames(arrays[complete], n_occlusions=4, random_state=0)
-    for frames, truth in ((raw, raw_truth), (occluded, occluded_truth)):
+    for frames, truth, least_recall in ((raw, raw_truth, 0.1), (occluded, occluded_truth, 0.5)):
         labels = labeler.predict(frames)
         # Every input point comes back once; few wrong labels among many right ones.
         assert [len(lab) for lab in labels] == [len(f) for f in frames]
         assert false_assignment_rate(truth, labels) < 0.02
-        assert present_recall(truth, labels) > 0.1
-    assert present_recall(occluded_truth, labeler.predict(occluded)) > 0.5
+        assert present_recall(truth, labels) > least_recall
