@@ -87,11 +87,13 @@ PAPER_FO = np.array([[0.25, 0.52, 12.10, 16.40], [5.74, 14.30, 19.96, 21.76], [9
 def with_completion(labeler, donor):
     """``labeler`` (fitted with ``complete=False``) with the completion solver of ``donor``.
 
-    The completion solver (and the twin that measures its hit rates on the
-    ensemble's validation people) is fitted on the same training frames with
-    a seed drawn from ``random_state``: for the same people, seed and
+    The completion solver is fitted on the same training frames with a seed
+    drawn from ``random_state``: for the same people, seed and
     ``n_occlusions`` it does not depend on the target, so this is what
-    ``complete=True`` would fit.
+    ``complete=True`` would fit. Its ``completion_hit_rates_`` are the
+    donor's, measured after the donor's ensemble (``complete=True`` would
+    measure them after this labeler's); they only weigh
+    ``predict_confidence``, which this script does not call.
     """
     if not np.array_equal(labeler.ensemble_.fit_index_, donor.ensemble_.fit_index_):
         raise RuntimeError("The two labelers were fitted on different people: the completion is not shared.")
