@@ -20,6 +20,7 @@ from sklearn.utils._param_validation import HasMethods, Interval
 from sklearn.utils.validation import check_is_fitted
 
 from ._kernels.completion import SEARCH_FIXED_REJECTED, complete_batch
+from ._kernels.forward import complete_batch_forward
 from ._kernels.geometry import DISTANCE, SIMILARITY_RATIO
 from ._kernels.search import (
     SEARCH_BUDGET_EXCEEDED,
@@ -573,6 +574,19 @@ class PartialSolver(BaseEstimator):
         Solutions kept per frame; 2 is enough to tell one from several.
     node_budget : int, default=200_000
         Assignments tried per frame before giving the frame up.
+    forward_fallback : bool, default=False
+        Search the frames that :meth:`complete` gives up at ``node_budget``
+        again, with forward checking (:mod:`~sklearn_mocap._kernels.forward`:
+        the answer an unlimited search would give, in far fewer but dearer
+        nodes; same budget). Off by default: a frame that exhausts the
+        budget is one whose verifier accepts very many labelings, and the
+        labels recovered there are the least reliable (gait-mcgill raw
+        clouds of people not trained on, the labeler's completion solver
+        fitted on 9 people: wrong labels 0.29 -> 0.59 %, recall 66 -> 74 %,
+        labeling about 1.4x slower). With small training sets it is what
+        labels raw clouds at all (``benchmarks/results/completion.md``: 3
+        people, recall 0 -> 38 %, no wrong label). Hard-negative mining
+        never uses it.
     n_negatives : int, default=4
         Permuted labelings per training frame for the verifier (see
         :func:`~sklearn_mocap.verifier.make_verifier_table`).
@@ -652,6 +666,7 @@ class PartialSolver(BaseEstimator):
         "min_score": [Interval(numbers.Real, 0, 1, closed="right")],
         "max_solutions": [Interval(numbers.Integral, 2, None, closed="left")],
         "node_budget": [Interval(numbers.Integral, 1, None, closed="left")],
+        "forward_fallback": ["boolean"],
         "n_negatives": [Interval(numbers.Integral, 1, None, closed="left")],
         "n_mining_rounds": [Interval(numbers.Integral, 0, None, closed="left")],
         "n_mining_frames": [Interval(numbers.Integral, 1, None, closed="left")],
@@ -671,6 +686,7 @@ class PartialSolver(BaseEstimator):
         min_score=1.0,
         max_solutions=2,
         node_budget=200_000,
+        forward_fallback=False,
         n_negatives=4,
         n_mining_rounds=3,
         n_mining_frames=1500,
@@ -687,6 +703,7 @@ class PartialSolver(BaseEstimator):
         self.min_score = min_score
         self.max_solutions = max_solutions
         self.node_budget = node_budget
+        self.forward_fallback = forward_fallback
         self.n_negatives = n_negatives
         self.n_mining_rounds = n_mining_rounds
         self.n_mining_frames = n_mining_frames
@@ -801,9 +818,10 @@ class PartialSolver(BaseEstimator):
         sample = _frame_sample(points, offsets, _ORDER_FRAMES)
         no_fixed = np.full((len(offsets) - 1, self.subset_.size), -1, dtype=np.int64)
         for _ in range(self.n_mining_rounds):
+            # A mining frame past its budget is left out: it has taught enough.
             result = self._complete_csr(
                 points, offsets, mask, no_fixed, max_solutions=_MINED_PER_FRAME,
-                node_budget=min(int(self.node_budget), _MINING_NODE_BUDGET),
+                node_budget=min(int(self.node_budget), _MINING_NODE_BUDGET), forward_fallback=False,
             )
             stored = np.arange(_MINED_PER_FRAME)[None, :] < np.minimum(result.n_best, _MINED_PER_FRAME)[:, None]
             assigned = (result.solutions >= 0) & stored[..., None]
@@ -906,28 +924,49 @@ class PartialSolver(BaseEstimator):
             )
         return SearchResult(n_sol, sol, scores, nodes, status == SEARCH_BUDGET_EXCEEDED)
 
-    def _complete_csr(self, points, offsets, mask, fixed, max_solutions=None, node_budget=None, max_occluded=None):
+    def _complete_csr(self, points, offsets, mask, fixed, max_solutions=None, node_budget=None, max_occluded=None,
+                      forward_fallback=None):
+        """The occlusion-tolerant search over CSR frames.
+
+        With ``forward_fallback`` (default: the parameter), frames that the
+        fixed-order search gives up at the node budget are searched again
+        with forward checking; their ``nodes`` add up both searches.
+        """
+        if forward_fallback is None:
+            # getattr: labelers saved before the parameter existed load without it.
+            forward_fallback = getattr(self, "forward_fallback", False)
         v = self.verifier_
         n = self.subset_.size
         limit = max(int(self.max_occluded), 0) if max_occluded is None else int(max_occluded)
+        fixed = np.ascontiguousarray(fixed, dtype=np.int64)
+        args = (
+            self.order_,
+            np.ascontiguousarray(self.close_idx_),
+            v.feature_kinds_,
+            v.feature_markers_,
+            v.feature_lower_,
+            v.feature_upper_,
+            v.vertical_axis_,
+            min(_MIN_COMPLETION_MARKERS, n),
+            limit,
+            int(self.node_budget if node_budget is None else node_budget),
+            int(self.max_solutions if max_solutions is None else max_solutions),
+        )
         with numba_threads(self.n_jobs):
-            labels, best, n_best, solutions, nodes, status = complete_batch(
-                points,
-                offsets,
-                mask,
-                np.ascontiguousarray(fixed, dtype=np.int64),
-                self.order_,
-                np.ascontiguousarray(self.close_idx_),
-                v.feature_kinds_,
-                v.feature_markers_,
-                v.feature_lower_,
-                v.feature_upper_,
-                v.vertical_axis_,
-                min(_MIN_COMPLETION_MARKERS, n),
-                limit,
-                int(self.node_budget if node_budget is None else node_budget),
-                int(self.max_solutions if max_solutions is None else max_solutions),
-            )
+            labels, best, n_best, solutions, nodes, status = complete_batch(points, offsets, mask, fixed, *args)
+            redo = np.flatnonzero(status == SEARCH_BUDGET_EXCEEDED) if forward_fallback else np.empty(0, dtype=int)
+            if redo.size:
+                sizes = np.diff(offsets)[redo]
+                starts = offsets[redo]
+                take = np.repeat(starts - np.r_[0, np.cumsum(sizes)[:-1]], sizes) + np.arange(sizes.sum())
+                sub_offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+                again = complete_batch_forward(
+                    np.ascontiguousarray(points[take]), sub_offsets, np.ascontiguousarray(mask[take]), fixed[redo],
+                    *args,
+                )
+                labels[redo], best[redo], n_best[redo], solutions[redo] = again[:4]
+                nodes[redo] += again[4]
+                status[redo] = again[5]
         return CompletionResult(
             labels, best, n_best, solutions, nodes, status == SEARCH_BUDGET_EXCEEDED, status == SEARCH_FIXED_REJECTED
         )

@@ -35,7 +35,8 @@ def test_module_entry_point_shows_help():
 # --- train / label / evaluate on real trials -------------------------------------------
 
 # Five people: trained on three, the completion solver's few checks leave the 59-point raw
-# clouds of a new person to a search that runs out of its node budget (no labels at all).
+# clouds of a new person to a search that runs out of its node budget (no labels at all, unless
+# PartialSolver(forward_fallback=True): benchmarks/results/completion.md).
 TRAIN_PEOPLE = ["HC030A", "HC031A", "HC032A", "HC036A", "HC038A"]
 
 

@@ -1,12 +1,14 @@
-"""The occlusion-tolerant search kernel against its brute-force twin."""
+"""The occlusion-tolerant search kernels (fixed order, forward checking) against their brute-force twin."""
 
 import numpy as np
-from hypothesis import given, settings
+import pytest
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import naive
 from sklearn_mocap._kernels.boosting import feature_ranges
 from sklearn_mocap._kernels.completion import SEARCH_FIXED_REJECTED, complete_batch
+from sklearn_mocap._kernels.forward import complete_batch_forward
 from sklearn_mocap._kernels.search import SEARCH_BUDGET_EXCEEDED
 from sklearn_mocap.features import build_feature_pool
 
@@ -21,18 +23,23 @@ def _random_features(rng, n_markers, n_features, template, tolerance):
     return kinds, tuples, lo, hi
 
 
+#: Both kernels give the same answers; the solver runs the second where the first runs out of nodes.
+KERNELS = pytest.mark.parametrize("kernel", [complete_batch, complete_batch_forward], ids=["fixed-order", "forward"])
+
+
 def _run(frames, fixed, kinds, tuples, lo, hi, order, check_order, min_markers, max_occluded, budget=10**7,
-         candidates=None):
+         candidates=None, kernel=complete_batch):
     sizes = [len(f) for f in frames]
     offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
     points = np.vstack(frames) if sum(sizes) else np.empty((0, 3))
     mask = np.ones(len(points), np.bool_) if candidates is None else np.concatenate(candidates)
-    return complete_batch(
+    return kernel(
         points, offsets, mask, np.asarray(fixed, dtype=np.int64), order, check_order, kinds, tuples, lo, hi, 2,
         min_markers, max_occluded, budget, 4,
     )
 
 
+@KERNELS
 @settings(max_examples=150)
 @given(
     seed=st.integers(0, 10_000),
@@ -43,7 +50,8 @@ def _run(frames, fixed, kinds, tuples, lo, hi, order, check_order, min_markers, 
     max_occluded=st.integers(0, 5),
     min_markers=st.integers(0, 3),
 )
-def test_kernel_agrees_with_brute_force(seed, n_markers, n_missing, n_extra, n_fixed, max_occluded, min_markers):
+def test_kernel_agrees_with_brute_force(kernel, seed, n_markers, n_missing, n_extra, n_fixed, max_occluded,
+                                        min_markers):
     rng = np.random.RandomState(seed)
     template = rng.normal(scale=100.0, size=(n_markers, 3))
     kinds, tuples, lo, hi = _random_features(rng, n_markers, 14, template, 15.0)
@@ -60,7 +68,7 @@ def test_kernel_agrees_with_brute_force(seed, n_markers, n_missing, n_extra, n_f
     order = rng.permutation(n_markers).astype(np.int64)
     check_order = rng.permutation(kinds.size).astype(np.int64)
     labels, best, n_best, sols, nodes, status = _run(
-        [cloud], fixed[None], kinds, tuples, lo, hi, order, check_order, min_markers, max_occluded
+        [cloud], fixed[None], kinds, tuples, lo, hi, order, check_order, min_markers, max_occluded, kernel=kernel
     )
     want, want_best, want_n = naive.complete_frame_naive(
         cloud, np.ones(len(cloud), bool), fixed, kinds, tuples, lo, hi, 2, min_markers, max_occluded
@@ -80,7 +88,8 @@ def test_kernel_agrees_with_brute_force(seed, n_markers, n_missing, n_extra, n_f
         np.testing.assert_array_equal(row[fixed >= 0], fixed[fixed >= 0])
 
 
-def test_an_occluded_marker_is_declared_and_the_rest_labeled():
+@KERNELS
+def test_an_occluded_marker_is_declared_and_the_rest_labeled(kernel):
     rng = np.random.RandomState(3)
     template = rng.normal(scale=100.0, size=(5, 3))
     pool = build_feature_pool(5)
@@ -89,16 +98,17 @@ def test_an_occluded_marker_is_declared_and_the_rest_labeled():
     order = np.arange(5, dtype=np.int64)
     check = np.arange(kinds.size, dtype=np.int64)
     cloud = template[[4, 0, 2, 1]]  # marker 3 occluded
-    labels, best, n_best, *_ = _run([cloud], -np.ones((1, 5)), kinds, tuples, lo, hi, order, check, 3, 2)
+    labels, best, n_best, *_ = _run([cloud], -np.ones((1, 5)), kinds, tuples, lo, hi, order, check, 3, 2, kernel=kernel)
     assert labels[0].tolist() == [1, 3, 2, -1, 0]
     assert best[0] == 4 and n_best[0] == 1
     # Two equally good points for marker 0: it stays unlabeled, the others keep theirs.
     twin = np.vstack([cloud, cloud[1] + 1e-3])
-    labels, *_ = _run([twin], -np.ones((1, 5)), kinds, tuples, lo, hi, order, check, 3, 2)
+    labels, *_ = _run([twin], -np.ones((1, 5)), kinds, tuples, lo, hi, order, check, 3, 2, kernel=kernel)
     assert labels[0].tolist() == [-1, 3, 2, -1, 0]
 
 
-def test_empty_and_tiny_frames_and_the_node_budget():
+@KERNELS
+def test_empty_and_tiny_frames_and_the_node_budget(kernel):
     rng = np.random.RandomState(4)
     n = 6
     pool = build_feature_pool(n)
@@ -108,7 +118,7 @@ def test_empty_and_tiny_frames_and_the_node_budget():
     check = np.arange(8, dtype=np.int64)
     frames = [np.empty((0, 3)), rng.normal(size=(1, 3)), rng.uniform(-1000, 1000, size=(200, 3))]
     labels, best, n_best, _, nodes, status = _run(
-        frames, -np.ones((3, n)), kinds, tuples, lo, hi, order, check, 2, n, budget=20_000
+        frames, -np.ones((3, n)), kinds, tuples, lo, hi, order, check, 2, n, budget=20_000, kernel=kernel
     )
     assert labels[:2].tolist() == [[-1] * n, [-1] * n]
     assert n_best[0] == 0 and n_best[1] == 0 and status[0] == 0 and status[1] == 0
@@ -116,7 +126,8 @@ def test_empty_and_tiny_frames_and_the_node_budget():
     assert (labels[2] == -1).all()
 
 
-def test_candidates_restrict_the_searched_points():
+@KERNELS
+def test_candidates_restrict_the_searched_points(kernel):
     rng = np.random.RandomState(5)
     template = rng.normal(scale=100.0, size=(3, 3))
     pool = build_feature_pool(3)
@@ -125,8 +136,32 @@ def test_candidates_restrict_the_searched_points():
     cloud = np.vstack([template, template + 0.01])
     order = np.arange(3, dtype=np.int64)
     check = np.arange(kinds.size, dtype=np.int64)
-    both, *_ = _run([cloud], -np.ones((1, 3)), kinds, tuples, lo, hi, order, check, 2, 3)
+    both, *_ = _run([cloud], -np.ones((1, 3)), kinds, tuples, lo, hi, order, check, 2, 3, kernel=kernel)
     first, *_ = _run([cloud], -np.ones((1, 3)), kinds, tuples, lo, hi, order, check, 2, 3,
-                     candidates=[np.array([1, 1, 1, 0, 0, 0], bool)])
+                     candidates=[np.array([1, 1, 1, 0, 0, 0], bool)], kernel=kernel)
     assert both[0].tolist() == [-1, -1, -1]
     assert first[0].tolist() == [0, 1, 2]
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n_extra=st.integers(0, 70), n_missing=st.integers(0, 4))
+def test_the_kernels_agree_on_larger_clouds(seed, n_extra, n_missing):
+    """Beyond the brute force's reach: 8 markers, up to 74 points (two words of domain bits)."""
+    rng = np.random.RandomState(seed)
+    n_markers = 8
+    template = rng.normal(scale=100.0, size=(n_markers, 3))
+    kinds, tuples, lo, hi = _random_features(rng, n_markers, 60, template, 10.0)
+    present = np.sort(rng.choice(n_markers, n_markers - n_missing, replace=False))
+    cloud = np.vstack([template[present] + rng.normal(scale=3.0, size=(present.size, 3)),
+                       rng.uniform(-250, 250, size=(n_extra, 3))])[rng.permutation(present.size + n_extra)]
+    fixed = -np.ones((1, n_markers), dtype=np.int64)
+    order = rng.permutation(n_markers).astype(np.int64)
+    check_order = rng.permutation(kinds.size).astype(np.int64)
+    plain = _run([cloud], fixed, kinds, tuples, lo, hi, order, check_order, 3, n_markers, budget=300_000)
+    forward = _run([cloud], fixed, kinds, tuples, lo, hi, order, check_order, 3, n_markers, budget=300_000,
+                   kernel=complete_batch_forward)
+    # Where the fixed order runs out of nodes, forward checking may still finish (seed 136: 10^7 nodes against 12,327).
+    assume(plain[5][0] == 0)
+    assert forward[5][0] == 0
+    for a, b in zip(plain[:3], forward[:3]):  # labels, best, n_best
+        np.testing.assert_array_equal(a, b)

@@ -309,3 +309,30 @@ def test_fit_checks_clutter(people, split):
     solver = PartialSolver(verifier=_verifier(), subset=[0, 1, 2], n_mining_frames=50, random_state=0)
     with pytest.raises(ValueError, match="clutter must hold one array of points per frame"):
         solver.fit(people.marker_arrays[train], clutter=[np.zeros((1, 3))])
+
+
+def test_frames_over_the_node_budget_are_searched_again_with_forward_checking(solver, people, split):
+    """With ``forward_fallback``, a frame the fixed-order search gives up gets the unlimited search's answer."""
+    import copy
+
+    from sklearn_mocap.frames import frames_to_csr
+
+    _, test = split
+    arrays = occlude(people.marker_arrays[test][::8], 4, random_state=2)
+    frames, truth = markers_to_frames(arrays, random_state=3)
+    frames, _ = add_ghosts(frames, truth, 2, mode="volume", random_state=4)
+    points, offsets = frames_to_csr(frames, check=False)
+    search = dict(points=points, offsets=offsets, mask=np.ones(len(points), dtype=np.bool_),
+                  fixed=np.full((len(frames), 15), -1, dtype=np.int64), max_occluded=15)
+    unlimited = copy.deepcopy(solver).set_params(node_budget=10**8)
+    want = unlimited.complete(frames, max_occluded=15)
+    # A budget that half of these frames exceed without the fallback.
+    plain = unlimited._complete_csr(**search, forward_fallback=False)
+    small = copy.deepcopy(solver).set_params(node_budget=int(np.median(plain.nodes)), forward_fallback=True)
+    given_up = small._complete_csr(**search, forward_fallback=False).budget_exceeded
+    rescued = small._complete_csr(**search).budget_exceeded
+    assert given_up.sum() >= len(frames) // 3
+    assert rescued.sum() < given_up.sum() // 4
+    got = small.complete(frames, max_occluded=15)
+    for i in np.flatnonzero(~rescued):
+        np.testing.assert_array_equal(got[i], want[i])

@@ -33,6 +33,10 @@ its markers the search assigns, in the priority order ``check_order``
 schedule, most rejecting per cost first, carries over). A depth's candidate
 points are windowed by its first closing distance or similarity ratio whose
 other markers are assigned, as in the strict search.
+
+A frame that runs out of its node budget here is searched again by
+:mod:`~sklearn_mocap._kernels.forward` (same answers, far fewer nodes, dearer
+ones): the solver does that, not this kernel.
 """
 
 import numpy as np
