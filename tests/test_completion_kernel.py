@@ -23,7 +23,7 @@ def _random_features(rng, n_markers, n_features, template, tolerance):
     return kinds, tuples, lo, hi
 
 
-#: Both kernels give the same answers; the solver runs the second where the first runs out of nodes.
+#: Both kernels give the same answers; PartialSolver(forward_fallback=True) runs the second where the first runs out.
 KERNELS = pytest.mark.parametrize("kernel", [complete_batch, complete_batch_forward], ids=["fixed-order", "forward"])
 
 
