@@ -46,6 +46,7 @@ from .geometry import DISTANCE, SIMILARITY_RATIO
 from .search import (
     SEARCH_BUDGET_EXCEEDED,
     SEARCH_DONE,
+    _assigned_value,
     _fill_distances,
     _first_above,
     _first_at_least,
@@ -69,6 +70,34 @@ def _closing_depth(tuples, f, position):
         if t >= 0 and position[t] > last:
             last = position[t]
     return last
+
+
+@njit(cache=True, inline="always")
+def _record_best(assign, n_best, consensus, solutions):
+    """Fold a best labeling (a leaf of the round) into the consensus and the stored solutions; returns ``n_best + 1``."""
+    n_markers = assign.shape[0]
+    if n_best == 0:
+        for m in range(n_markers):
+            consensus[m] = assign[m]
+    else:
+        for m in range(n_markers):
+            if consensus[m] != assign[m]:
+                consensus[m] = -1
+    if n_best < solutions.shape[0]:
+        for m in range(n_markers):
+            solutions[n_best, m] = assign[m]
+    return n_best + 1
+
+
+@njit(cache=True, inline="always")
+def _all_fixed(fixed, n_fixed, min_markers, solutions):
+    """The answer of a frame with every marker fixed: the fixed labeling is the one solution, if large enough."""
+    if n_fixed < min_markers:
+        return n_fixed, 0, 0, SEARCH_DONE
+    if solutions.shape[0] > 0:
+        for m in range(fixed.shape[0]):
+            solutions[0, m] = fixed[m]
+    return n_fixed, 1, 0, SEARCH_DONE
 
 
 @njit(cache=True)
@@ -117,12 +146,7 @@ def _complete_into(
         last = _closing_depth(tuples, f, position)
         if last < 0:
             # Every marker fixed: the fixed labels must pass it.
-            i2 = tuples[f, 2]
-            i3 = tuples[f, 3]
-            v = _value(
-                kinds[f], cloud, dist, n_points, assign[tuples[f, 0]], assign[tuples[f, 1]],
-                assign[i2] if i2 >= 0 else -1, assign[i3] if i3 >= 0 else -1, axis,
-            )
+            v = _assigned_value(f, kinds, tuples, cloud, dist, n_points, assign, axis)
             if not (v >= lower[f] and v <= upper[f]):
                 return 0, 0, 0, SEARCH_FIXED_REJECTED
             continue
@@ -137,13 +161,8 @@ def _complete_into(
             close_ptr[last + 1] += 1
     # close_ptr[d]..close_ptr[d + 1] now spans depth d's features.
 
-    if n_depths == 0:  # everything fixed: the fixed labeling is the one solution, if it is large enough
-        if n_fixed < min_markers:
-            return n_fixed, 0, 0, SEARCH_DONE
-        if solutions.shape[0] > 0:
-            for m in range(n_markers):
-                solutions[0, m] = fixed[m]
-        return n_fixed, 1, 0, SEARCH_DONE
+    if n_depths == 0:
+        return _all_fixed(fixed, n_fixed, min_markers, solutions)
     # Iterative deepening on the markers declared occluded: first labelings
     # that declare as few as the cloud allows, one more at every round, up to
     # max_occluded. The first round with a solution holds the best ones, and
@@ -161,17 +180,7 @@ def _complete_into(
         entering = True
         while depth >= 0:
             if depth == n_depths:  # a leaf: every searched marker assigned or declared occluded
-                if n_best == 0:
-                    for m in range(n_markers):
-                        consensus[m] = assign[m]
-                else:
-                    for m in range(n_markers):
-                        if consensus[m] != assign[m]:
-                            consensus[m] = -1
-                if n_best < solutions.shape[0]:
-                    for m in range(n_markers):
-                        solutions[n_best, m] = assign[m]
-                n_best += 1
+                n_best = _record_best(assign, n_best, consensus, solutions)
                 depth -= 1
                 entering = False
                 continue

@@ -38,9 +38,9 @@ from llvmlite import ir
 from numba import njit, prange, types
 from numba.extending import intrinsic
 
-from .completion import _CHUNK, SEARCH_FIXED_REJECTED
+from .completion import _CHUNK, SEARCH_FIXED_REJECTED, _all_fixed, _record_best
 from .geometry import DISTANCE, ELEVATION, EPS, HEIGHT_DIFFERENCE
-from .search import SEARCH_BUDGET_EXCEEDED, SEARCH_DONE, _fill_distances, _value
+from .search import SEARCH_BUDGET_EXCEEDED, SEARCH_DONE, _assigned_value, _fill_distances
 
 
 @intrinsic
@@ -263,18 +263,13 @@ def _narrow(f, u, offset, kinds, tuples, lower, upper, cloud, dist, n_points, n_
 
     Every other marker of ``f`` has its point in ``assign``.
     """
-    i2 = tuples[f, 2]
-    i3 = tuples[f, 3]
     for w in range(n_words):
         bits = domains[offset + w] & free_bits[w]
         while bits != np.uint64(0):
             q = w * 64 + np.int64(_lowest_bit(bits))
             bits &= bits - np.uint64(1)
             assign[u] = q
-            v = _value(
-                kinds[f], cloud, dist, n_points, assign[tuples[f, 0]], assign[tuples[f, 1]],
-                assign[i2] if i2 >= 0 else -1, assign[i3] if i3 >= 0 else -1, axis,
-            )
+            v = _assigned_value(f, kinds, tuples, cloud, dist, n_points, assign, axis)
             if not (v >= lower[f] and v <= upper[f]):
                 domains[offset + w] &= ~(np.uint64(1) << np.uint64(q & 63))
     assign[u] = -1
@@ -343,24 +338,14 @@ def _complete_into(
                 u = t
                 n_open += 1
         if n_open == 0:
-            i2 = tuples[f, 2]
-            i3 = tuples[f, 3]
-            v = _value(
-                kinds[f], cloud, dist, n_points, assign[tuples[f, 0]], assign[tuples[f, 1]],
-                assign[i2] if i2 >= 0 else -1, assign[i3] if i3 >= 0 else -1, axis,
-            )
+            v = _assigned_value(f, kinds, tuples, cloud, dist, n_points, assign, axis)
             if not (v >= lower[f] and v <= upper[f]):
                 return 0, 0, 0, SEARCH_FIXED_REJECTED
         elif n_open == 1:
             _narrow(f, u, u * n_words, kinds, tuples, lower, upper, cloud, dist, n_points, n_words, axis, assign,
                     free_bits, domains)
-    if n_depths == 0:  # everything fixed: the fixed labeling is the one solution, if it is large enough
-        if n_fixed < min_markers:
-            return n_fixed, 0, 0, SEARCH_DONE
-        if solutions.shape[0] > 0:
-            for m in range(n_markers):
-                solutions[0, m] = fixed[m]
-        return n_fixed, 1, 0, SEARCH_DONE
+    if n_depths == 0:
+        return _all_fixed(fixed, n_fixed, min_markers, solutions)
     # Iterative deepening on the markers declared occluded: first labelings
     # that declare as few as the cloud allows, one more at every round, up to
     # max_occluded. The first round with a solution holds the best ones, and
@@ -378,17 +363,7 @@ def _complete_into(
         entering = True
         while depth >= 0:
             if depth == n_depths:  # a leaf: every searched marker has a point or is declared occluded
-                if n_best == 0:
-                    for m in range(n_markers):
-                        consensus[m] = assign[m]
-                else:
-                    for m in range(n_markers):
-                        if consensus[m] != assign[m]:
-                            consensus[m] = -1
-                if n_best < solutions.shape[0]:
-                    for m in range(n_markers):
-                        solutions[n_best, m] = assign[m]
-                n_best += 1
+                n_best = _record_best(assign, n_best, consensus, solutions)
                 depth -= 1
                 entering = False
                 continue

@@ -169,6 +169,17 @@ def _value(kind, cloud, dist, n, i0, i1, i2, i3, axis):
     return np.nan
 
 
+@njit(cache=True, inline="always")
+def _assigned_value(f, kinds, tuples, cloud, dist, n, assign, axis):
+    # Feature f's value on the points ``assign`` gives its markers (every one assigned).
+    i2 = tuples[f, 2]
+    i3 = tuples[f, 3]
+    return _value(
+        kinds[f], cloud, dist, n, assign[tuples[f, 0]], assign[tuples[f, 1]],
+        assign[i2] if i2 >= 0 else -1, assign[i3] if i3 >= 0 else -1, axis,
+    )
+
+
 @njit(cache=True)
 def _sort_row(dist, n, a, nbr, nbd):
     # Points of the frame by increasing distance to point ``a`` (ties by
@@ -370,12 +381,7 @@ def _search_into(
                 f = close_idx[c]
                 if profile:
                     evaluated[f] += 1
-                i2 = tuples[f, 2]
-                i3 = tuples[f, 3]
-                v = _value(
-                    kinds[f], cloud, dist, n_points, assign[tuples[f, 0]], assign[tuples[f, 1]],
-                    assign[i2] if i2 >= 0 else -1, assign[i3] if i3 >= 0 else -1, axis,
-                )
+                v = _assigned_value(f, kinds, tuples, cloud, dist, n_points, assign, axis)
                 if not (v >= lower[f] and v <= upper[f]):
                     lost += weights[f]
                     if profile:
@@ -587,12 +593,7 @@ def _extend_one(
         ok = True
         for c in range(features.shape[0]):
             f = features[c]
-            i2 = tuples[f, 2]
-            i3 = tuples[f, 3]
-            v = _value(
-                kinds[f], cloud, dist, n_points, assign[tuples[f, 0]], assign[tuples[f, 1]],
-                assign[i2] if i2 >= 0 else -1, assign[i3] if i3 >= 0 else -1, axis,
-            )
+            v = _assigned_value(f, kinds, tuples, cloud, dist, n_points, assign, axis)
             if v >= lower[f] and v <= upper[f]:
                 if c < n_counted:
                     passes[c] += 1
