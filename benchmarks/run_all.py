@@ -1,6 +1,6 @@
 """Every benchmark of the README in one command: paper reproduction, peers, speed and scale.
 
-    python benchmarks/run_all.py                 # 27 minutes on 2 cores (results/run_all.md)
+    python benchmarks/run_all.py                 # 27-41 minutes on 2 cores (results/run_all.md)
     python benchmarks/run_all.py --quick         # every script's smoke run (about 10 minutes)
     python benchmarks/run_all.py --only paper    # some of the steps
 

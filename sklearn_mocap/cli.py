@@ -9,6 +9,12 @@
   on labeled trials, on their raw clouds or with simulated occlusions and ghosts;
 * ``demo``: the README's main job, on built-in synthetic people (no files needed).
 
+``--forward-fallback`` (``train``, ``label``, ``evaluate``) searches the frames
+the completion pass gives up at its node budget once more with forward
+checking: with a model trained on one walk of 3 people it labels 38 % of the
+markers of a new person's raw clouds instead of none (see
+``benchmarks/results/completion.md``).
+
 Errors (a missing or unreadable file, a model and a file with other markers)
 print one line and exit with status 1; files are written atomically, so a
 failed run leaves nothing half written.
@@ -26,6 +32,12 @@ import numpy as np
 
 #: Extensions the commands read and write.
 _READABLE = (".c3d", ".trc", ".csv", ".tsv")
+
+_FORWARD_FALLBACK_HELP = (
+    "search the frames the completion pass gives up at its node budget again with forward checking "
+    "(PartialSolver(forward_fallback=True)): more labels from a model trained on few people, at some speed; "
+    "for label and evaluate it applies to the saved model without refitting"
+)
 
 
 def _read_trial(path, markers, on_missing="raise"):
@@ -61,7 +73,8 @@ def _people(paths, group_by):
     return people
 
 
-def _load_labeler(path):
+def _load_labeler(path, forward_fallback=False):
+    """The fitted labeler saved at ``path``; ``forward_fallback`` turns the fallback search on in its completion pass."""
     import joblib
 
     from .labeler import MarkerLabeler
@@ -75,6 +88,11 @@ def _load_labeler(path):
         raise ValueError(f"{path}: not a model saved by 'sklearn-mocap train' ({exc.__class__.__name__})") from None
     if not isinstance(labeler, MarkerLabeler) or not hasattr(labeler, "model_"):
         raise ValueError(f"{path}: not a fitted MarkerLabeler (saved by 'sklearn-mocap train')")
+    if forward_fallback:
+        if labeler.completion_ is None:
+            raise ValueError(f"{path}: --forward-fallback needs a model trained with the completion pass")
+        # A labeling-time setting of the completion solver: nothing of the fit changes.
+        labeler.completion_.set_params(forward_fallback=True)
     return labeler
 
 
@@ -82,7 +100,7 @@ def _train(args) -> int:
     import joblib
 
     from .io._capture import _atomic_target
-    from .labeler import MarkerLabeler
+    from .labeler import MarkerLabeler, _default_completion_solver
     from .markers import get_marker_model
 
     markers = args.markers.split(",") if args.markers else "helen-hayes"
@@ -103,6 +121,11 @@ def _train(args) -> int:
         from .ensemble import GreedyBottomUp
 
         strategy = GreedyBottomUp(max_candidates=args.max_candidates)
+    completion_solver = None
+    if args.forward_fallback:
+        if args.no_completion:
+            raise ValueError("--forward-fallback needs the completion pass (drop --no-completion)")
+        completion_solver = _default_completion_solver(model.n_markers, args.occlusions, forward_fallback=True)
     labeler = MarkerLabeler(
         markers=model,
         vertical_axis=None,
@@ -111,6 +134,7 @@ def _train(args) -> int:
         complete=not args.no_completion,
         n_occlusions=args.occlusions,
         max_solver_size=args.max_solver_size,
+        completion_solver=completion_solver,
         random_state=args.seed,
         n_jobs=args.n_jobs,
         verbose=1,
@@ -120,7 +144,8 @@ def _train(args) -> int:
     with _atomic_target(out, suffix=out.suffix) as tmp:
         joblib.dump(labeler, tmp)
     print(f"Saved the labeler ({len(labeler.ensemble_.solvers_)} partial solvers"
-          f"{', completion on' if labeler.completion_ is not None else ''}) to {out} "
+          f"{', completion on' if labeler.completion_ is not None else ''}"
+          f"{' with the forward-checking fallback' if args.forward_fallback else ''}) to {out} "
           f"in {labeler.fit_seconds_:.0f} s.")
     return 0
 
@@ -129,7 +154,7 @@ def _label(args) -> int:
     from .frames import frames_to_markers
     from .io import write_c3d, write_table, write_trc
 
-    labeler = _load_labeler(args.model)
+    labeler = _load_labeler(args.model, args.forward_fallback)
     model = labeler.model_
     out = Path(args.output)
     suffix = out.suffix.lower()
@@ -161,7 +186,7 @@ def _evaluate(args) -> int:
     from .frames import frames_to_markers
     from .simulation import simulate_frames
 
-    labeler = _load_labeler(args.model)
+    labeler = _load_labeler(args.model, args.forward_fallback)
     model = labeler.model_
     frames, truth = [], []
     for path in args.trials:
@@ -255,6 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--max-candidates", type=int, default=None,
                        help="candidate subsets the greedy bottom-up search keeps per size (default: its own)")
     train.add_argument("--no-completion", action="store_true", help="the paper's ensemble only")
+    train.add_argument("--forward-fallback", action="store_true", help=_FORWARD_FALLBACK_HELP)
     train.add_argument("--group-by", choices=["folder", "file"], default="folder",
                        help="person of a trial: its first folder below the trials' common folder (default) "
                             "or the file itself")
@@ -266,6 +292,7 @@ def build_parser() -> argparse.ArgumentParser:
     label.add_argument("model", help="model file from 'train'")
     label.add_argument("input", help="capture to label (C3D, TRC, CSV or TSV); its labels are discarded")
     label.add_argument("-o", "--output", required=True, help="labeled file: .c3d, .trc, .csv or .tsv")
+    label.add_argument("--forward-fallback", action="store_true", help=_FORWARD_FALLBACK_HELP)
     label.set_defaults(run=_label)
 
     evaluate = sub.add_parser("evaluate", help="per-marker FA / FO / recall on labeled trials")
@@ -275,6 +302,7 @@ def build_parser() -> argparse.ArgumentParser:
                           help="markers removed per frame (default 0: the raw clouds as recorded)")
     evaluate.add_argument("--ghosts", type=int, default=0, help="stray points added per frame (default 0)")
     evaluate.add_argument("--seed", type=int, default=0, help="random seed of the simulation (default 0)")
+    evaluate.add_argument("--forward-fallback", action="store_true", help=_FORWARD_FALLBACK_HELP)
     evaluate.set_defaults(run=_evaluate)
 
     demo = sub.add_parser("demo", help="fit on synthetic people, label held-out ones, print the table")

@@ -50,11 +50,26 @@ def _budgeted_strategy(name):
     return GeneticSearch(population_size=20, n_generations=8)
 
 
-def _completion_verifier():
-    """The completion solver's default verifier (see ``completion_solver`` in the class docstring)."""
-    return GeometricAdaBoostVerifier(
+#: Best labelings the default completion solver keeps per frame, for its tie-break.
+_COMPLETION_SOLUTIONS = 64
+#: Its tie-break margin (``PartialSolver.tie_break_margin``).
+_COMPLETION_TIE_BREAK = 1.0
+
+
+def _default_completion_solver(n_markers, n_occlusions, **params):
+    """The labeler's completion solver template (``completion_solver=None``; see the class docstring).
+
+    ``params`` override or add ``PartialSolver`` parameters (the command
+    line's ``--forward-fallback``).
+    """
+    verifier = GeometricAdaBoostVerifier(
         feature_kinds="all", tolerance=0.5, target_false_acceptance=1e-4, max_features=1200
     )
+    defaults = dict(
+        verifier=verifier, max_occluded=n_markers, n_occlusions=n_occlusions,
+        max_solutions=_COMPLETION_SOLUTIONS, tie_break_margin=_COMPLETION_TIE_BREAK,
+    )
+    return PartialSolver(**{**defaults, **params})
 
 
 def _complete(completion, frames, fixed):
@@ -113,8 +128,11 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
     ``complete=True``, a completion pass for the markers it left occluded
     (see :meth:`~sklearn_mocap.solver.PartialSolver.complete`): the
     ensemble's labels stay fixed, only the points still unlabeled are
-    searched, and a marker gets a point only where every best labeling
-    accepted by the full model's verifier gives it that point.
+    searched, and a marker gets a point where every best labeling accepted
+    by the full model's verifier gives it that point; where the best
+    labelings label the same markers with different points (a marker of
+    another set next to a model marker), the one that fits the verifier's
+    intervals best, by a margin, decides.
 
     Parameters
     ----------
@@ -144,10 +162,18 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         Template of the ensemble's verifiers (``None``: the ensemble's default).
     completion_solver : PartialSolver or None, default=None
         Template of the completion solver, fitted on the full model.
-        ``None``: ``PartialSolver(max_occluded=n_markers)`` with
-        ``n_occlusions`` as above and the verifier
-        ``GeometricAdaBoostVerifier(feature_kinds='all', tolerance=0.5,
-        target_false_acceptance=1e-4, max_features=1200)``. Measured on
+        ``None``: ``PartialSolver(max_occluded=n_markers, max_solutions=64,
+        tie_break_margin=1.0)`` with ``n_occlusions`` as above and the
+        verifier ``GeometricAdaBoostVerifier(feature_kinds='all',
+        tolerance=0.5, target_false_acceptance=1e-4, max_features=1200)``.
+        The tie-break (see ``tie_break_margin`` of
+        :class:`~sklearn_mocap.solver.PartialSolver`), measured on the
+        completion pass of gait-mcgill fold 0 (people not trained on,
+        ``benchmarks/bench_completion.py``'s frames): raw clouds, recall of
+        present markers 84.4 -> 98.4 %, wrong labels 0.06 -> 0.05 %; 4
+        occlusions, 93.4 -> 93.5 %, 0.085 -> 0.095 %. Over the 4 folds
+        (``benchmarks/results/peers.md``), the whole labeler on raw clouds:
+        recall 66.19 -> 73.74 %, FA 0.29 -> 0.30 %. Measured on
         gait-mcgill (4 occlusions per frame, people not trained on, fold 0):
         the completion search alone labels 85 % of the present markers at
         tolerance 0.5 with 0.17 % false assignments, 61 % at tolerance 1.0
@@ -301,9 +327,7 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         self.completion_hit_rates_ = None
         if self.complete:
             if self.completion_solver is None:
-                template = PartialSolver(
-                    verifier=_completion_verifier(), max_occluded=model.n_markers, n_occlusions=self.n_occlusions
-                )
+                template = _default_completion_solver(model.n_markers, self.n_occlusions)
             else:
                 template = clone(self.completion_solver)
             template.set_params(markers=model, subset=None, random_state=completion_seed, n_jobs=self.n_jobs)

@@ -19,11 +19,12 @@ from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import HasMethods, Interval
 from sklearn.utils.validation import check_is_fitted
 
-from ._kernels.completion import SEARCH_FIXED_REJECTED, complete_batch
+from ._kernels.completion import SEARCH_FIXED_REJECTED, complete_batch, tie_break_batch
 from ._kernels.forward import complete_batch_forward
 from ._kernels.geometry import DISTANCE, SIMILARITY_RATIO
 from ._kernels.search import (
     SEARCH_BUDGET_EXCEEDED,
+    SEARCH_DONE,
     extend_partial_labelings,
     profile_checks,
     search_batch,
@@ -430,6 +431,10 @@ class CompletionResult:
     budget_exceeded, fixed_rejected : ndarray of shape (n_frames,), bool
         Frames given up at the node budget, and frames whose fixed labels
         fail a check among themselves; both keep their fixed labels only.
+    tie_broken : ndarray of shape (n_frames,), bool
+        Frames whose ``labels`` are the best-fitting of their best
+        labelings rather than what they all agree on (see
+        ``tie_break_margin`` of :class:`PartialSolver`).
     """
 
     labels: np.ndarray
@@ -439,6 +444,7 @@ class CompletionResult:
     nodes: np.ndarray
     budget_exceeded: np.ndarray
     fixed_rejected: np.ndarray
+    tie_broken: np.ndarray
 
 
 #: Wrong labelings kept per frame and mining round.
@@ -540,6 +546,10 @@ def _check_subset(subset, model: MarkerModel) -> np.ndarray:
     return np.sort(idx)
 
 
+#: Parameters of PartialSolver newer than its first saved models, with the behaviour those had.
+_PARAMETERS_ADDED_LATER = {"forward_fallback": False, "tie_break_margin": None}
+
+
 class PartialSolver(BaseEstimator):
     """Tree-search solver over a subset of the model's markers, with its own verifier.
 
@@ -572,6 +582,8 @@ class PartialSolver(BaseEstimator):
         ones and costs more nodes and more ambiguous frames.
     max_solutions : int, default=2
         Solutions kept per frame; 2 is enough to tell one from several.
+        ``tie_break_margin`` needs all of a frame's best labelings: it
+        decides only frames with at most ``max_solutions`` of them.
     node_budget : int, default=200_000
         Assignments tried per frame before giving the frame up.
     forward_fallback : bool, default=False
@@ -582,11 +594,24 @@ class PartialSolver(BaseEstimator):
         budget is one whose verifier accepts very many labelings, and the
         labels recovered there are the least reliable (gait-mcgill raw
         clouds of people not trained on, the labeler's completion solver
-        fitted on 9 people: wrong labels 0.29 -> 0.59 %, recall 66 -> 74 %,
-        labeling about 1.4x slower). With small training sets it is what
+        fitted on 9 people, without ``tie_break_margin``: wrong labels 0.29
+        -> 0.59 %, recall 66 -> 74 %, labeling about 1.4x slower). With small training sets it is what
         labels raw clouds at all (``benchmarks/results/completion.md``: 3
         people, recall 0 -> 38 %, no wrong label). Hard-negative mining
         never uses it.
+    tie_break_margin : float or None, default=None
+        How :meth:`complete` answers a frame whose best labelings all label
+        the same markers but disagree on which point is which (in a real
+        capture: a marker of another set a few centimetres from a model
+        marker). ``None``: the labeling matrix's rule, only the markers they
+        all give the same point are labeled. A number: each is scored by
+        the sum over the verifier's checks of ``((value - centre) /
+        half-width)**2`` of its intervals
+        (:func:`~sklearn_mocap._kernels.completion.tie_break_batch`), and
+        the lowest score, if lower than every other by more than the
+        margin, gives the frame's labels. Best labelings that label
+        different markers (one declares a marker occluded that another
+        labels) are never decided this way.
     n_negatives : int, default=4
         Permuted labelings per training frame for the verifier (see
         :func:`~sklearn_mocap.verifier.make_verifier_table`).
@@ -667,6 +692,7 @@ class PartialSolver(BaseEstimator):
         "max_solutions": [Interval(numbers.Integral, 2, None, closed="left")],
         "node_budget": [Interval(numbers.Integral, 1, None, closed="left")],
         "forward_fallback": ["boolean"],
+        "tie_break_margin": [None, Interval(numbers.Real, 0, None, closed="left")],
         "n_negatives": [Interval(numbers.Integral, 1, None, closed="left")],
         "n_mining_rounds": [Interval(numbers.Integral, 0, None, closed="left")],
         "n_mining_frames": [Interval(numbers.Integral, 1, None, closed="left")],
@@ -687,6 +713,7 @@ class PartialSolver(BaseEstimator):
         max_solutions=2,
         node_budget=200_000,
         forward_fallback=False,
+        tie_break_margin=None,
         n_negatives=4,
         n_mining_rounds=3,
         n_mining_frames=1500,
@@ -704,6 +731,7 @@ class PartialSolver(BaseEstimator):
         self.max_solutions = max_solutions
         self.node_budget = node_budget
         self.forward_fallback = forward_fallback
+        self.tie_break_margin = tie_break_margin
         self.n_negatives = n_negatives
         self.n_mining_rounds = n_mining_rounds
         self.n_mining_frames = n_mining_frames
@@ -712,6 +740,12 @@ class PartialSolver(BaseEstimator):
         self.max_occluded = max_occluded
         self.random_state = random_state
         self.n_jobs = n_jobs
+
+    def __setstate__(self, state):
+        # A solver saved before a parameter existed loads with its default (which is what it did then).
+        for name, default in _PARAMETERS_ADDED_LATER.items():
+            state.setdefault(name, default)
+        super().__setstate__(state)
 
     @_fit_context(prefer_skip_nested_validation=False)
     def fit(self, X, y=None, groups=None, clutter=None):
@@ -822,6 +856,7 @@ class PartialSolver(BaseEstimator):
             result = self._complete_csr(
                 points, offsets, mask, no_fixed, max_solutions=_MINED_PER_FRAME,
                 node_budget=min(int(self.node_budget), _MINING_NODE_BUDGET), forward_fallback=False,
+                tie_break=False,
             )
             stored = np.arange(_MINED_PER_FRAME)[None, :] < np.minimum(result.n_best, _MINED_PER_FRAME)[:, None]
             assigned = (result.solutions >= 0) & stored[..., None]
@@ -925,16 +960,19 @@ class PartialSolver(BaseEstimator):
         return SearchResult(n_sol, sol, scores, nodes, status == SEARCH_BUDGET_EXCEEDED)
 
     def _complete_csr(self, points, offsets, mask, fixed, max_solutions=None, node_budget=None, max_occluded=None,
-                      forward_fallback=None):
+                      forward_fallback=None, tie_break=True):
         """The occlusion-tolerant search over CSR frames.
 
         With ``forward_fallback`` (default: the parameter), frames that the
         fixed-order search gives up at the node budget are searched again
-        with forward checking; their ``nodes`` add up both searches.
+        with forward checking; their ``nodes`` add up both searches. With
+        ``tie_break`` and a ``tie_break_margin``, ties among best labelings
+        of the same markers are decided by fit (hard-negative mining reads
+        the solutions only and passes ``False``).
         """
         if forward_fallback is None:
-            # getattr: labelers saved before the parameter existed load without it.
-            forward_fallback = getattr(self, "forward_fallback", False)
+            forward_fallback = self.forward_fallback
+        margin = self.tie_break_margin if tie_break else None
         v = self.verifier_
         n = self.subset_.size
         limit = max(int(self.max_occluded), 0) if max_occluded is None else int(max_occluded)
@@ -967,8 +1005,16 @@ class PartialSolver(BaseEstimator):
                 labels[redo], best[redo], n_best[redo], solutions[redo] = again[:4]
                 nodes[redo] += again[4]
                 status[redo] = again[5]
+            if margin is None:
+                tie_broken = np.zeros(len(labels), dtype=np.bool_)
+            else:
+                labels, tie_broken = tie_break_batch(
+                    points, offsets, labels, n_best, solutions, status == SEARCH_DONE, v.feature_kinds_,
+                    v.feature_markers_, v.feature_lower_, v.feature_upper_, v.vertical_axis_, float(margin),
+                )
         return CompletionResult(
-            labels, best, n_best, solutions, nodes, status == SEARCH_BUDGET_EXCEEDED, status == SEARCH_FIXED_REJECTED
+            labels, best, n_best, solutions, nodes, status == SEARCH_BUDGET_EXCEEDED, status == SEARCH_FIXED_REJECTED,
+            tie_broken,
         )
 
     def _point_labels(self, labels, offsets):
@@ -1003,7 +1049,8 @@ class PartialSolver(BaseEstimator):
         labelings with the most markers (at least three) that pass every
         such check are the best ones, and a marker is labeled where all of
         them give it the same point (the labeling matrix's rule within one
-        search). ``fixed`` labels are kept: their markers keep their points
+        search), or, with ``tie_break_margin``, by the best-fitting of them
+        where they label the same markers. ``fixed`` labels are kept: their markers keep their points
         and no other marker takes those points.
 
         Parameters

@@ -228,3 +228,26 @@ def complete_frame_naive(cloud, candidates, fixed, kinds, tuples, lower, upper, 
     for a in best[1:]:
         labels[labels != a] = -1
     return labels, top, len(best)
+
+
+def tie_break_frame_naive(cloud, labels, solutions, kinds, tuples, lower, upper, axis, margin):
+    """Twin of ``tie_break_batch`` for one finished frame whose ``solutions`` are all its best labelings.
+
+    Returns the frame's labels and whether a labeling was chosen.
+    """
+    solutions = np.asarray(solutions)
+    if len(solutions) < 2 or not (np.all((solutions >= 0) == (solutions[0] >= 0))):
+        return labels.copy(), False
+    centre, half = (upper + lower) / 2, (upper - lower) / 2
+    usable = (half > 0) & np.isfinite(half)
+    scores = []
+    for labeling in solutions:
+        rows = np.full((1, labeling.size, 3), np.nan)
+        rows[0, labeling >= 0] = cloud[labeling[labeling >= 0]]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = (evaluate_features_naive(rows, kinds, tuples, axis)[0] - centre) / half
+        scores.append(np.sum(np.square(z[usable & np.isfinite(z)])))
+    order = np.argsort(scores, kind="stable")
+    if scores[order[1]] - scores[order[0]] > margin:
+        return solutions[order[0]].copy(), True
+    return labels.copy(), False

@@ -36,7 +36,7 @@ def test_module_entry_point_shows_help():
 
 # Five people: trained on three, the completion solver's few checks leave the 59-point raw
 # clouds of a new person to a search that runs out of its node budget (no labels at all, unless
-# PartialSolver(forward_fallback=True): benchmarks/results/completion.md).
+# --forward-fallback: benchmarks/results/completion.md).
 TRAIN_PEOPLE = ["HC030A", "HC031A", "HC032A", "HC036A", "HC038A"]
 
 
@@ -109,6 +109,28 @@ def test_evaluate_prints_the_table(trained, capsys, extra):
     assert ("simulated occlusions" in out) == bool(extra)
 
 
+def _printed_rates(out):
+    """FA and recall (%) from the totals line of ``evaluate``."""
+    import re
+
+    found = re.search(r"FA ([0-9.]+)%, FO [0-9.]+%, recall ([0-9.]+)%", out)
+    return float(found.group(1)), float(found.group(2))
+
+
+@pytest.mark.real_data
+def test_forward_fallback_labels_more_of_a_new_persons_raw_clouds(trained, capsys):
+    # The frames the completion search gives up on (a third of this walk for a model of five
+    # people) get searched again on request, without refitting the saved model.
+    model, root = trained
+    rates = {}
+    for extra in ([], ["--forward-fallback"]):
+        assert main(["evaluate", str(model), str(_trial(root, "HC033A")), *extra]) == 0
+        rates[bool(extra)] = _printed_rates(capsys.readouterr().out)
+    (fa_off, recall_off), (fa_on, recall_on) = rates[False], rates[True]
+    assert recall_on > recall_off + 5
+    assert fa_on <= fa_off + 0.5
+
+
 @pytest.mark.real_data
 def test_errors_print_one_line_and_write_nothing(trained, tmp_path, capsys):
     model, root = trained
@@ -122,6 +144,8 @@ def test_errors_print_one_line_and_write_nothing(trained, tmp_path, capsys):
         (["label", str(garbage), trial, "-o", str(out)], "not a model"),
         (["evaluate", str(model), str(tmp_path / "missing.c3d")], "no such file"),
         (["train", trial, "-o", str(tmp_path / "m.joblib"), "--markers", "LASI,RASI,NOSUCH"], "NOSUCH"),
+        (["train", trial, "-o", str(tmp_path / "m.joblib"), "--no-completion", "--forward-fallback"],
+         "--forward-fallback needs the completion pass"),
     ]
     for argv, message in cases:
         assert main(argv) == 1

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 import naive
 from sklearn_mocap._kernels.boosting import feature_ranges
-from sklearn_mocap._kernels.completion import SEARCH_FIXED_REJECTED, complete_batch
+from sklearn_mocap._kernels.completion import SEARCH_FIXED_REJECTED, complete_batch, tie_break_batch
 from sklearn_mocap._kernels.forward import complete_batch_forward
 from sklearn_mocap._kernels.search import SEARCH_BUDGET_EXCEEDED
 from sklearn_mocap.features import build_feature_pool
@@ -28,14 +28,14 @@ KERNELS = pytest.mark.parametrize("kernel", [complete_batch, complete_batch_forw
 
 
 def _run(frames, fixed, kinds, tuples, lo, hi, order, check_order, min_markers, max_occluded, budget=10**7,
-         candidates=None, kernel=complete_batch):
+         candidates=None, kernel=complete_batch, max_solutions=4):
     sizes = [len(f) for f in frames]
     offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
     points = np.vstack(frames) if sum(sizes) else np.empty((0, 3))
     mask = np.ones(len(points), np.bool_) if candidates is None else np.concatenate(candidates)
     return kernel(
         points, offsets, mask, np.asarray(fixed, dtype=np.int64), order, check_order, kinds, tuples, lo, hi, 2,
-        min_markers, max_occluded, budget, 4,
+        min_markers, max_occluded, budget, max_solutions,
     )
 
 
@@ -165,3 +165,65 @@ def test_the_kernels_agree_on_larger_clouds(seed, n_extra, n_missing):
     assert forward[5][0] == 0
     for a, b in zip(plain[:3], forward[:3]):  # labels, best, n_best
         np.testing.assert_array_equal(a, b)
+
+
+def _tie_break(frames, result, kinds, tuples, lo, hi, margin):
+    labels, best, n_best, solutions, nodes, status = result
+    sizes = [len(f) for f in frames]
+    offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+    points = np.vstack(frames) if sum(sizes) else np.empty((0, 3))
+    return tie_break_batch(points, offsets, labels, n_best, solutions, status == 0, kinds, tuples, lo, hi, 2, margin)
+
+
+def test_tie_break_takes_the_point_that_fits_best():
+    rng = np.random.RandomState(6)
+    template = rng.normal(scale=100.0, size=(5, 3))
+    pool = build_feature_pool(5)
+    kinds, tuples = pool.kinds.copy(), pool.tuples.copy()
+    lo, hi, _ = feature_ranges(template[None] + rng.normal(scale=4.0, size=(200, 5, 3)), kinds, tuples, 2)
+    order = np.arange(5, dtype=np.int64)
+    check = np.arange(kinds.size, dtype=np.int64)
+    # Marker 0 at its place, and a point of another marker set 3 mm away that every check also accepts.
+    cloud = np.vstack([template, template[0] + [3.0, 0, 0]])
+    result = _run([cloud], -np.ones((1, 5)), kinds, tuples, lo, hi, order, check, 3, 2, max_solutions=8)
+    labels, best, n_best = result[:3]
+    assert best[0] == 5 and n_best[0] == 2 and labels[0].tolist() == [-1, 1, 2, 3, 4]
+    chosen, broken = _tie_break([cloud], result, kinds, tuples, lo, hi, 0.5)
+    assert broken[0] and chosen[0].tolist() == [0, 1, 2, 3, 4]
+    np.testing.assert_array_equal(labels, result[0])  # the agreed labels are not overwritten
+    # No clear winner (the two points 0.01 mm apart): the agreed labels stay.
+    close = np.vstack([template, template[0] + [1e-5, 0, 0]])
+    result = _run([close], -np.ones((1, 5)), kinds, tuples, lo, hi, order, check, 3, 2, max_solutions=8)
+    chosen, broken = _tie_break([close], result, kinds, tuples, lo, hi, 0.5)
+    assert not broken[0] and chosen[0].tolist() == [-1, 1, 2, 3, 4]
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), n_decoys=st.integers(0, 3), n_missing=st.integers(0, 2),
+       margin=st.sampled_from([0.0, 0.5, 3.0]), max_solutions=st.sampled_from([2, 6, 32]))
+def test_tie_break_agrees_with_its_twin(seed, n_decoys, n_missing, margin, max_solutions):
+    rng = np.random.RandomState(seed)
+    n_markers = 5
+    template = rng.normal(scale=100.0, size=(n_markers, 3))
+    kinds, tuples, lo, hi = _random_features(rng, n_markers, 20, template, 6.0)
+    present = np.sort(rng.choice(n_markers, n_markers - n_missing, replace=False))
+    # Decoys a few millimetres from markers: equally large labelings, with and without the same markers.
+    near = template[rng.randint(n_markers, size=n_decoys)] + rng.normal(scale=4.0, size=(n_decoys, 3))
+    cloud = np.vstack([template[present] + rng.normal(scale=2.0, size=(present.size, 3)), near])
+    cloud = cloud[rng.permutation(len(cloud))]
+    order = rng.permutation(n_markers).astype(np.int64)
+    check_order = np.arange(kinds.size, dtype=np.int64)
+    result = _run([cloud], -np.ones((1, n_markers)), kinds, tuples, lo, hi, order, check_order, 3, n_markers,
+                  max_solutions=max_solutions)
+    labels, best, n_best, solutions, _, status = result
+    chosen, broken = _tie_break([cloud], result, kinds, tuples, lo, hi, margin)
+    if status[0] != 0 or n_best[0] > max_solutions:
+        # Not every best labeling is known: the agreed labels stay.
+        assert not broken[0]
+        np.testing.assert_array_equal(chosen, labels)
+        return
+    want, want_broken = naive.tie_break_frame_naive(
+        cloud, labels[0], solutions[0, : n_best[0]], kinds, tuples, lo, hi, 2, margin
+    )
+    assert broken[0] == want_broken
+    np.testing.assert_array_equal(chosen[0], want)

@@ -34,6 +34,16 @@ def _quick(**params):
     return MarkerLabeler(**defaults)
 
 
+def _light(**params):
+    """Smaller still, for tests of composition that fit many times (the completion pass does the labeling)."""
+    defaults = dict(
+        strategy=GreedyBottomUp(max_candidates=6),
+        max_solver_size=4,
+        completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=150, n_mining_rounds=1),
+    )
+    return _quick(**{**defaults, **params})
+
+
 @pytest.fixture(scope="module")
 def people():
     return make_synthetic_gait(n_people=6, n_frames_per_person=300, random_state=1)
@@ -155,15 +165,15 @@ def test_n_jobs_does_not_change_the_result(people, split, held_out):
 
 
 def test_cross_validation_and_grid_search_by_person(people):
-    # Every fifth frame, and the completion pass only where a score needs it: composition is the point here.
-    frames, labels, groups = people.frames[::5], people.labels[::5], np.asarray(people.groups)[::5]
+    # Every eighth frame and small searches: composition is the point here.
+    frames, labels, groups = people.frames[::8], people.labels[::8], np.asarray(people.groups)[::8]
     scoring = {"labeling_score": get_scorer("labeling_score"), "fa": get_scorer("false_assignment_rate")}
-    scores = cross_validate(_quick(), frames, labels, groups=groups, cv=GroupKFold(n_splits=2), scoring=scoring)
+    scores = cross_validate(_light(), frames, labels, groups=groups, cv=GroupKFold(n_splits=2), scoring=scoring)
     f_score, fa = scores["test_labeling_score"], scores["test_fa"]
     assert f_score.shape == (2,) and ((f_score > 0.3) & (f_score <= 1)).all()
     assert (fa <= 0).all() and (fa > -0.2).all()  # a negated loss, as sklearn's scorers want
-    assert cross_val_score(_quick(complete=False), frames, labels, groups=groups, cv=GroupKFold(n_splits=2)).shape == (2,)
-    search = GridSearchCV(_quick(complete=False), {"target_hit_rate": [0.9, 0.99]}, cv=GroupKFold(n_splits=2))
+    assert cross_val_score(_light(complete=False), frames, labels, groups=groups, cv=GroupKFold(n_splits=2)).shape == (2,)
+    search = GridSearchCV(_light(complete=False), {"target_hit_rate": [0.9, 0.99]}, cv=GroupKFold(n_splits=2))
     search.fit(frames, labels, groups=groups)
     assert search.best_params_["target_hit_rate"] in (0.9, 0.99)
     assert len(search.best_estimator_.predict(frames[:2])) == 2
@@ -209,9 +219,9 @@ def test_clutter_negatives_use_the_training_frames_other_points(people, split):
     cluttered = [np.r_[f, a[toes] + rng.normal(scale=30, size=(2, 3))] for f, a in zip(frames, arrays)]
     cluttered_labels = [np.r_[lab, [-1, -1]] for lab in labels]
     g = groups[train[::3]]
-    clean = _quick().fit(frames, labels, groups=g)
-    off = _quick(clutter_negatives=False).fit(cluttered, cluttered_labels, groups=g)
-    on = _quick().fit(cluttered, cluttered_labels, groups=g)
+    clean = _light().fit(frames, labels, groups=g)
+    off = _light(clutter_negatives=False).fit(cluttered, cluttered_labels, groups=g)
+    on = _light().fit(cluttered, cluttered_labels, groups=g)
     test_frames = [people.frames[i] for i in test[::10]]
     # Off: the other points are ignored, as if they were not there.
     assert all(np.array_equal(a, b) for a, b in zip(clean.predict(test_frames), off.predict(test_frames)))
@@ -240,7 +250,7 @@ def test_completion_on_real_people_not_trained_on(gait_mcgill):
 
     Five people's straight walks (every other frame) with their other
     recorded points, a small search. Measured (seeds 0 and 1): raw clouds
-    FA 0.00 / 0.09 %, recall 15 / 56 %; 4 occlusions FA 0.26 / 1.11 %,
+    FA 0.00 / 0.09 %, recall 16 / 56 %; 4 occlusions FA 0.25 / 1.11 %,
     recall 80 / 67 %, where this small ensemble alone labels under 1 %.
     """
     from sklearn_mocap.datasets import load_gait

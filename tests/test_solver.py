@@ -13,7 +13,7 @@ from sklearn.base import clone
 
 from sklearn_mocap._kernels.search import search_frame
 from sklearn_mocap.datasets import load_gait, make_synthetic_gait
-from sklearn_mocap.frames import markers_to_frames
+from sklearn_mocap.frames import frames_to_csr, markers_to_frames
 from sklearn_mocap.simulation import add_ghosts, occlude, random_rigid_motion
 from sklearn_mocap.solver import PartialSolver, closing_schedule, fit_search_order
 from sklearn_mocap.verifier import GeometricAdaBoostVerifier
@@ -241,8 +241,6 @@ def test_search_order_only_changes_speed(solver, held_out):
 
 
 def test_fit_search_order_is_a_permutation_with_a_complete_schedule(solver, people):
-    from sklearn_mocap.frames import frames_to_csr
-
     sample = frames_to_csr(people.frames[:40])
     order, ptr, idx, anchors = fit_search_order(solver.verifier_, *sample, n_starts=3)
     assert sorted(order.tolist()) == list(range(15))
@@ -315,7 +313,6 @@ def test_frames_over_the_node_budget_are_searched_again_with_forward_checking(so
     """With ``forward_fallback``, a frame the fixed-order search gives up gets the unlimited search's answer."""
     import copy
 
-    from sklearn_mocap.frames import frames_to_csr
 
     _, test = split
     arrays = occlude(people.marker_arrays[test][::8], 4, random_state=2)
@@ -336,3 +333,49 @@ def test_frames_over_the_node_budget_are_searched_again_with_forward_checking(so
     got = small.complete(frames, max_occluded=15)
     for i in np.flatnonzero(~rescued):
         np.testing.assert_array_equal(got[i], want[i])
+
+
+def test_a_point_of_another_marker_set_next_to_a_marker_is_decided_by_fit(solver, held_out):
+    """``tie_break_margin``: of two equally large labelings of the same markers, the better-fitting one labels."""
+    import copy
+
+    frames, truth = held_out
+    rng = np.random.RandomState(5)
+    # A marker of another set 16 mm from the right toe marker in every frame (label -1: no model marker).
+    # This small solver's intervals are wide: the two labelings' scores differ by 0.4 (median), hence the margin.
+    toe = solver.model_.names.index("RTOE")
+    near = [f[t == toe] + rng.normal(scale=16 / np.sqrt(3), size=(1, 3)) for f, t in zip(frames, truth)]
+    frames = [np.vstack([f, p]) for f, p in zip(frames, near)]
+    decoy = [np.r_[np.zeros(len(t), bool), True] for t in truth]
+    agreed = copy.deepcopy(solver).set_params(max_solutions=64)
+    decided = copy.deepcopy(solver).set_params(max_solutions=64, tie_break_margin=0.05)
+
+    def toe_labels(labels):
+        right = np.mean([(lab[~d] == toe).any() for lab, d in zip(labels, decoy)])
+        wrong = np.mean([(lab[d] == toe).any() for lab, d in zip(labels, decoy)])
+        return right, wrong
+
+    right_plain, wrong_plain = toe_labels(agreed.complete(frames, max_occluded=15))
+    right_chosen, wrong_chosen = toe_labels(decided.complete(frames, max_occluded=15))
+    assert right_plain < 0.5 and wrong_plain == 0  # the labeling matrix's rule: unlabeled where both points fit
+    assert right_chosen > right_plain + 0.4
+    assert wrong_chosen < 0.1 * right_chosen
+    # Without all of a frame's best labelings stored, nothing is decided.
+    few = copy.deepcopy(solver).set_params(tie_break_margin=0.05)
+    points, offsets = frames_to_csr(frames, check=False)
+    result = few._complete_csr(points, offsets, np.ones(len(points), dtype=np.bool_),
+                               np.full((len(frames), 15), -1, dtype=np.int64), max_occluded=15)
+    assert not result.tie_broken[result.n_best > 2].any() and result.tie_broken.any()
+
+
+def test_a_solver_saved_before_its_newer_parameters_loads_with_their_old_behaviour(solver, held_out):
+    frames, _ = held_out
+    state = solver.__getstate__()
+    for name in ("forward_fallback", "tie_break_margin"):
+        del state[name]
+    old = PartialSolver.__new__(PartialSolver)
+    old.__setstate__(state)
+    assert old.get_params()["tie_break_margin"] is None and old.get_params()["forward_fallback"] is False
+    clone(old)
+    for got, want in zip(old.complete(frames), solver.complete(frames)):
+        np.testing.assert_array_equal(got, want)

@@ -37,12 +37,18 @@ other markers are assigned, as in the strict search.
 A frame that runs out of its node budget here is searched again by
 :mod:`~sklearn_mocap._kernels.forward` (same answers, far fewer nodes, dearer
 ones): the solver does that, not this kernel.
+
+:func:`tie_break_batch` decides between best labelings that label the same
+markers with different points (in a real capture, a marker of another set a
+few centimetres from a model marker): the one whose feature values lie
+nearest the centres of the verifier's intervals, where it is nearer than
+every other by a margin.
 """
 
 import numpy as np
 from numba import njit, prange
 
-from .geometry import DISTANCE, SIMILARITY_RATIO
+from .geometry import DISTANCE, SIMILARITY_RATIO, feature_value
 from .search import (
     SEARCH_BUDGET_EXCEEDED,
     SEARCH_DONE,
@@ -386,3 +392,98 @@ def complete_batch(
             nodes[i] = nd
             status[i] = st
     return labels, best, n_best, solutions, nodes, status
+
+
+@njit(cache=True)
+def _interval_deviation(cloud, labeling, kinds, tuples, lower, upper, axis):
+    """Sum over the checks of a labeling of ``((value - centre) / half-width)**2``: how deep inside its intervals it lies.
+
+    Checks over an unassigned marker, and degenerate or unbounded intervals,
+    are left out.
+    """
+    total = 0.0
+    for f in range(kinds.shape[0]):
+        half = 0.5 * (upper[f] - lower[f])
+        if not (half > 0.0 and half < np.inf):
+            continue
+        t0, t1, t2, t3 = tuples[f, 0], tuples[f, 1], tuples[f, 2], tuples[f, 3]
+        p0 = labeling[t0]
+        p1 = labeling[t1]
+        p2 = labeling[t2] if t2 >= 0 else -1
+        p3 = labeling[t3] if t3 >= 0 else -1
+        if p0 < 0 or p1 < 0 or (t2 >= 0 and p2 < 0) or (t3 >= 0 and p3 < 0):
+            continue
+        value = feature_value(kinds[f], cloud, p0, p1, p2, p3, axis)
+        if np.isfinite(value):
+            z = (value - 0.5 * (upper[f] + lower[f])) / half
+            total += z * z
+    return total
+
+
+@njit(parallel=True, cache=True)
+def tie_break_batch(points, offsets, labels, n_best, solutions, done, kinds, tuples, lower, upper, axis, margin):
+    """Where a frame's best labelings label the same markers, take the one that fits the intervals best by ``margin``.
+
+    A frame qualifies when its search finished (``done``) with at least two
+    best labelings, all of them stored (``n_best <= solutions.shape[1]``), and they all assign the same
+    markers (they differ only in which point is which). Each is scored by
+    :func:`_interval_deviation`; if the lowest score is below every other by
+    more than ``margin``, that labeling replaces the frame's agreed labels.
+    Frames with a single best labeling, or whose best labelings label
+    different markers (one says a marker is occluded, another labels it),
+    keep the agreed labels.
+
+    Parameters
+    ----------
+    points, offsets : ndarray
+        CSR frames, as searched.
+    labels, n_best, solutions : ndarray
+        :func:`complete_batch`'s answer (labels: the agreed labeling).
+    done : ndarray of shape (n_frames,), bool
+        Frames whose search finished (status ``SEARCH_DONE``); the others
+        keep their labels.
+    kinds, tuples, lower, upper, axis
+        The verifier's selected weak classifiers.
+    margin : float
+        Least difference of scores between the best-fitting labeling and
+        the runner-up.
+
+    Returns
+    -------
+    labels : ndarray of shape (n_frames, n_markers), int64
+        A new array: the agreed labels, or the chosen labeling.
+    broken : ndarray of shape (n_frames,), bool
+        Frames whose labels are a chosen labeling.
+    """
+    n_frames = labels.shape[0]
+    n_markers = labels.shape[1]
+    out = labels.copy()
+    broken = np.zeros(n_frames, dtype=np.bool_)
+    for i in prange(n_frames):
+        k = n_best[i]
+        if not done[i] or k < 2 or k > solutions.shape[1]:
+            continue
+        same_markers = True
+        for s in range(1, k):
+            for m in range(n_markers):
+                if (solutions[i, s, m] >= 0) != (solutions[i, 0, m] >= 0):
+                    same_markers = False
+        if not same_markers:
+            continue
+        cloud = points[offsets[i] : offsets[i + 1]]
+        lowest = np.inf
+        runner_up = np.inf
+        chosen = -1
+        for s in range(k):
+            score = _interval_deviation(cloud, solutions[i, s], kinds, tuples, lower, upper, axis)
+            if score < lowest:
+                runner_up = lowest
+                lowest = score
+                chosen = s
+            elif score < runner_up:
+                runner_up = score
+        if runner_up - lowest > margin:
+            for m in range(n_markers):
+                out[i, m] = solutions[i, chosen, m]
+            broken[i] = True
+    return out, broken
