@@ -23,6 +23,16 @@ def _random_features(rng, n_markers, n_features, template, tolerance):
     return kinds, tuples, lo, hi
 
 
+def _all_features_around(rng, template, scale, n_copies=30):
+    """Every pool feature over the template's markers, its intervals from jittered copies; plain search and check orders."""
+    n_markers = len(template)
+    pool = build_feature_pool(n_markers)
+    kinds, tuples = pool.kinds.copy(), pool.tuples.copy()
+    jitter = template[None] + rng.normal(scale=scale, size=(n_copies,) + template.shape)
+    lo, hi, _ = feature_ranges(jitter, kinds, tuples, 2)
+    return kinds, tuples, lo, hi, np.arange(n_markers, dtype=np.int64), np.arange(kinds.size, dtype=np.int64)
+
+
 #: Both kernels give the same answers; PartialSolver(forward_fallback=True) runs the second where the first runs out.
 KERNELS = pytest.mark.parametrize("kernel", [complete_batch, complete_batch_forward], ids=["fixed-order", "forward"])
 
@@ -92,11 +102,7 @@ def test_kernel_agrees_with_brute_force(kernel, seed, n_markers, n_missing, n_ex
 def test_an_occluded_marker_is_declared_and_the_rest_labeled(kernel):
     rng = np.random.RandomState(3)
     template = rng.normal(scale=100.0, size=(5, 3))
-    pool = build_feature_pool(5)
-    kinds, tuples = pool.kinds.copy(), pool.tuples.copy()
-    lo, hi, _ = feature_ranges(template[None] + rng.normal(scale=1.0, size=(30, 5, 3)), kinds, tuples, 2)
-    order = np.arange(5, dtype=np.int64)
-    check = np.arange(kinds.size, dtype=np.int64)
+    kinds, tuples, lo, hi, order, check = _all_features_around(rng, template, 1.0)
     cloud = template[[4, 0, 2, 1]]  # marker 3 occluded
     labels, best, n_best, *_ = _run([cloud], -np.ones((1, 5)), kinds, tuples, lo, hi, order, check, 3, 2, kernel=kernel)
     assert labels[0].tolist() == [1, 3, 2, -1, 0]
@@ -130,12 +136,8 @@ def test_empty_and_tiny_frames_and_the_node_budget(kernel):
 def test_candidates_restrict_the_searched_points(kernel):
     rng = np.random.RandomState(5)
     template = rng.normal(scale=100.0, size=(3, 3))
-    pool = build_feature_pool(3)
-    kinds, tuples = pool.kinds.copy(), pool.tuples.copy()
-    lo, hi, _ = feature_ranges(template[None] + rng.normal(scale=1.0, size=(30, 3, 3)), kinds, tuples, 2)
+    kinds, tuples, lo, hi, order, check = _all_features_around(rng, template, 1.0)
     cloud = np.vstack([template, template + 0.01])
-    order = np.arange(3, dtype=np.int64)
-    check = np.arange(kinds.size, dtype=np.int64)
     both, *_ = _run([cloud], -np.ones((1, 3)), kinds, tuples, lo, hi, order, check, 2, 3, kernel=kernel)
     first, *_ = _run([cloud], -np.ones((1, 3)), kinds, tuples, lo, hi, order, check, 2, 3,
                      candidates=[np.array([1, 1, 1, 0, 0, 0], bool)], kernel=kernel)
@@ -178,11 +180,7 @@ def _tie_break(frames, result, kinds, tuples, lo, hi, margin):
 def test_tie_break_takes_the_point_that_fits_best():
     rng = np.random.RandomState(6)
     template = rng.normal(scale=100.0, size=(5, 3))
-    pool = build_feature_pool(5)
-    kinds, tuples = pool.kinds.copy(), pool.tuples.copy()
-    lo, hi, _ = feature_ranges(template[None] + rng.normal(scale=4.0, size=(200, 5, 3)), kinds, tuples, 2)
-    order = np.arange(5, dtype=np.int64)
-    check = np.arange(kinds.size, dtype=np.int64)
+    kinds, tuples, lo, hi, order, check = _all_features_around(rng, template, 4.0, n_copies=200)
     # Marker 0 at its place, and a point of another marker set 3 mm away that every check also accepts.
     cloud = np.vstack([template, template[0] + [3.0, 0, 0]])
     result = _run([cloud], -np.ones((1, 5)), kinds, tuples, lo, hi, order, check, 3, 2, max_solutions=8)

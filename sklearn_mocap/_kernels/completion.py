@@ -54,6 +54,7 @@ from .search import (
     SEARCH_DONE,
     _assigned_value,
     _fill_distances,
+    _largest_frame,
     _first_above,
     _first_at_least,
     _sort_row,
@@ -370,9 +371,7 @@ def complete_batch(
     for chunk in prange(n_chunks):
         first = chunk * _CHUNK
         stop_frame = min(first + _CHUNK, n_frames)
-        largest = 0
-        for i in range(first, stop_frame):
-            largest = max(largest, offsets[i + 1] - offsets[i])
+        largest = _largest_frame(offsets, first, stop_frame)
         (dist, nbr, nbd, sorted_row, assign, used, depth_marker, position, close_ptr, close_idx, cursor, end,
          row, skipped) = _workspace(largest, n_markers, kinds.shape[0])
         for i in range(first, stop_frame):

@@ -40,7 +40,7 @@ from numba.extending import intrinsic
 
 from .completion import _CHUNK, SEARCH_FIXED_REJECTED, _all_fixed, _record_best
 from .geometry import DISTANCE, ELEVATION, EPS, HEIGHT_DIFFERENCE
-from .search import SEARCH_BUDGET_EXCEEDED, SEARCH_DONE, _assigned_value, _fill_distances
+from .search import SEARCH_BUDGET_EXCEEDED, SEARCH_DONE, _assigned_value, _fill_distances, _largest_frame
 
 
 @intrinsic
@@ -543,9 +543,7 @@ def complete_batch_forward(
     for chunk in prange(n_chunks):
         first = chunk * _CHUNK
         stop_frame = min(first + _CHUNK, n_frames)
-        largest = 0
-        for i in range(first, stop_frame):
-            largest = max(largest, offsets[i + 1] - offsets[i])
+        largest = _largest_frame(offsets, first, stop_frame)
         (dist, assign, decided, depth_marker, skipped, remaining, domains, rows, ready, free_bits, union, placed,
          match_point, match_marker, from_marker, queue, visited) = _workspace(largest, n_markers, links[0].shape[0])
         for i in range(first, stop_frame):

@@ -85,6 +85,15 @@ def pairwise_distances(cloud):
     return out
 
 
+@njit(cache=True, inline="always")
+def _largest_frame(offsets, first, stop):
+    # Most points in one of the CSR frames first..stop-1: the size a chunk's workspace needs.
+    largest = 0
+    for i in range(first, stop):
+        largest = max(largest, offsets[i + 1] - offsets[i])
+    return largest
+
+
 @njit(cache=True)
 def _fill_distances(cloud, flat):
     # Row-major (n, n) table in the first n * n slots of ``flat``. The
@@ -547,9 +556,7 @@ def search_batch(
     for chunk in prange(n_chunks):
         first = chunk * _CHUNK
         stop_frame = min(first + _CHUNK, n_frames)
-        largest = 0
-        for i in range(first, stop_frame):
-            largest = max(largest, offsets[i + 1] - offsets[i])
+        largest = _largest_frame(offsets, first, stop_frame)
         dist, nbr, nbd, sorted_row, assign, used, state, rejected = _workspace(largest, n_markers, n_markers)
         no_profile = np.zeros(0, dtype=np.int64)
         for i in range(first, stop_frame):
@@ -666,9 +673,7 @@ def extend_partial_labelings(
     n_markers = partial.shape[1]
     counts = np.zeros(n_partial, dtype=np.int64)
     n_frames = offsets.shape[0] - 1
-    largest = 0
-    for i in range(n_frames):
-        largest = max(largest, offsets[i + 1] - offsets[i])
+    largest = _largest_frame(offsets, 0, n_frames)
     dist = np.empty(largest * largest)
     used = np.empty(largest, dtype=np.bool_)
     assign = np.empty(n_markers, dtype=np.int64)
@@ -741,9 +746,7 @@ def profile_checks(
     depth_anchor = np.full(n_markers, -1, dtype=np.int64)
     evaluated = np.zeros(kinds.shape[0], dtype=np.int64)
     rejections = np.zeros(kinds.shape[0], dtype=np.int64)
-    largest = 0
-    for i in range(n_frames):
-        largest = max(largest, offsets[i + 1] - offsets[i])
+    largest = _largest_frame(offsets, 0, n_frames)
     dist, nbr, nbd, sorted_row, assign, used, state, rejected = _workspace(largest, n_markers, n_markers)
     solutions = np.empty((0, n_markers), dtype=np.int64)
     scores = np.empty(0)
