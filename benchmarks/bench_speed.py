@@ -155,7 +155,8 @@ def main(argv=None):
     parser.add_argument("--fit-frames", type=int, nargs="+", default=[1000, 3000, 0],
                         help="training frames per fit (0: every walking frame)")
     parser.add_argument("--model-frames", type=int, default=1000, help="training frames of the 15 vs 34 marker fits")
-    parser.add_argument("--timeout", type=float, default=180, help="seconds after which a fit is stopped")
+    # Issue 6's bar for a fit on every walking frame is 5 minutes: a fit stopped at it fails the bar.
+    parser.add_argument("--timeout", type=float, default=300, help="seconds after which a fit is stopped")
     parser.add_argument("--quick", action="store_true", help="200 frames labeled, fits on 300 and 600 frames")
     parser.add_argument("--output", type=Path, default=HERE / "results")
     parser.add_argument("--fit-child", help=argparse.SUPPRESS)

@@ -31,8 +31,9 @@ from sklearn_mocap.frames import markers_to_frames
 #: Folder of the cached fitted labelers.
 DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn_mocap_fitted"))
 #: Bump when the labeler's fit changes in a way the parameters do not show
-#: (3: the default completion solver's tie-break; older labelers load without it).
-_FORMAT_VERSION = 3
+#: (3: the default completion solver's tie-break; older labelers load without it;
+#: 4: its scale augmentation).
+_FORMAT_VERSION = 4
 
 
 def training_clutter(data, index):

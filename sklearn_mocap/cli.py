@@ -11,8 +11,8 @@
 
 ``--forward-fallback`` (``train``, ``label``, ``evaluate``) searches the frames
 the completion pass gives up at its node budget once more with forward
-checking: with a model trained on one walk of 3 people it labels 38 % of the
-markers of a new person's raw clouds instead of none (see
+checking: with a model trained on one walk of 5 people it labels 85 % of the
+markers of a new person's raw clouds instead of 66 %, none wrong (see
 ``benchmarks/results/completion.md``).
 
 Errors (a missing or unreadable file, a model and a file with other markers)

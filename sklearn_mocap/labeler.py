@@ -54,6 +54,9 @@ def _budgeted_strategy(name):
 _COMPLETION_SOLUTIONS = 64
 #: Its tie-break margin (``PartialSolver.tie_break_margin``).
 _COMPLETION_TIE_BREAK = 1.0
+#: The sizes of people it also learns from (``PartialSolver.scale_augmentation``):
+#: nine training people do not span the sizes of the next ones.
+_COMPLETION_SCALES = (0.95, 1.05)
 
 
 def _default_completion_solver(n_markers, n_occlusions, **params):
@@ -68,6 +71,7 @@ def _default_completion_solver(n_markers, n_occlusions, **params):
     defaults = dict(
         verifier=verifier, max_occluded=n_markers, n_occlusions=n_occlusions,
         max_solutions=_COMPLETION_SOLUTIONS, tie_break_margin=_COMPLETION_TIE_BREAK,
+        scale_augmentation=_COMPLETION_SCALES,
     )
     return PartialSolver(**{**defaults, **params})
 
@@ -163,7 +167,8 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
     completion_solver : PartialSolver or None, default=None
         Template of the completion solver, fitted on the full model.
         ``None``: ``PartialSolver(max_occluded=n_markers, max_solutions=64,
-        tie_break_margin=1.0)`` with ``n_occlusions`` as above and the
+        tie_break_margin=1.0, scale_augmentation=(0.95, 1.05))`` with
+        ``n_occlusions`` as above and the
         verifier ``GeometricAdaBoostVerifier(feature_kinds='all',
         tolerance=0.5, target_false_acceptance=1e-4, max_features=1200)``.
         The tie-break (see ``tie_break_margin`` of
@@ -179,6 +184,18 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         tolerance 0.5 with 0.17 % false assignments, 61 % at tolerance 1.0
         (the wide intervals leave many equally good labelings) and 82 % with
         0.57 % at 0.25 (true labelings start to fail a check).
+        The scale augmentation: with intervals from nine people, a new
+        person's complete frames failed at least one check in 32 to 66 % of
+        frames per fold, most of it whole people taller or smaller than
+        every training one (HC038A, thigh 498 mm against at most 413 in
+        training). Trained also on copies scaled by 0.95 and 1.05, over the
+        4 folds (the peers' frozen frames, 300 per fold with 4 occlusions,
+        800 raw clouds): 4 occlusions recall 85.40 -> 89.69 %, FA 0.74 ->
+        0.35 %; raw clouds recall 73.74 -> 83.46 %, FA 0.30 -> 0.41 %
+        (factors 0.9 and 1.1: 91.22 % / 0.31 % and 77.99 % / 0.42 %;
+        0.85 and 1.15: 89.82 / 0.28 and 80.98 / 0.49). Widening every
+        interval instead (``tolerance``) accepts more wrong labelings than
+        new people.
     clutter_negatives : bool, default=True
         When the training frames hold points that are no marker of the
         model (label ``-1``: the lab's other marker sets, fragments), the

@@ -518,6 +518,39 @@ def _add_clutter(frames, labels, clutter, rng):
     return out_frames, out_labels
 
 
+def _check_scale_factors(factors):
+    """``scale_augmentation`` as a 1-D array of positive factors."""
+    factors = np.asarray(factors, dtype=np.float64).reshape(-1)
+    if not np.all(np.isfinite(factors) & (factors > 0)):
+        raise ValueError(f"scale_augmentation must hold positive finite factors; got {factors.tolist()}.")
+    return factors
+
+
+def _scaled_copies(marker_arrays, groups, clutter, factors):
+    """The training frames followed by a copy of them scaled by each factor about the frame's centroid.
+
+    The copies keep their person (``groups``) and carry their own clutter
+    scaled about the same point, so a copy is the same capture of a
+    smaller or larger person. Only the features in millimetres
+    (distances, height differences, volumes) change.
+    """
+    present = ~np.isnan(marker_arrays[:, :, 0])
+    # A frame without markers is scaled about the origin (it teaches nothing either way).
+    centre = np.where(
+        present.any(axis=1)[:, None],
+        np.nansum(marker_arrays, axis=1) / np.maximum(present.sum(axis=1), 1)[:, None],
+        0.0,
+    )
+    arrays = [marker_arrays]
+    scaled_clutter = None if clutter is None else list(clutter)
+    for factor in factors:
+        arrays.append(centre[:, None, :] + factor * (marker_arrays - centre[:, None, :]))
+        if clutter is not None:
+            scaled_clutter += [middle + factor * (points - middle) for points, middle in zip(clutter, centre)]
+    groups = None if groups is None else np.tile(groups, len(arrays))
+    return np.concatenate(arrays), groups, scaled_clutter
+
+
 def _default_verifier():
     """The verifier used when ``verifier=None`` (see the class docstring for the measurement)."""
     return GeometricAdaBoostVerifier(
@@ -547,7 +580,7 @@ def _check_subset(subset, model: MarkerModel) -> np.ndarray:
 
 
 #: Parameters of PartialSolver newer than its first saved models, with the behaviour those had.
-_PARAMETERS_ADDED_LATER = {"forward_fallback": False, "tie_break_margin": None}
+_PARAMETERS_ADDED_LATER = {"forward_fallback": False, "tie_break_margin": None, "scale_augmentation": None}
 
 
 class PartialSolver(BaseEstimator):
@@ -595,10 +628,12 @@ class PartialSolver(BaseEstimator):
         labels recovered there are the least reliable (gait-mcgill raw
         clouds of people not trained on, the labeler's completion solver
         fitted on 9 people, without ``tie_break_margin``: wrong labels 0.29
-        -> 0.59 %, recall 66 -> 74 %, labeling about 1.4x slower). With small training sets it is what
-        labels raw clouds at all (``benchmarks/results/completion.md``: 3
-        people, recall 0 -> 38 %, no wrong label). Hard-negative mining
-        never uses it.
+        -> 0.59 %, recall 66 -> 74 %, labeling about 1.4x slower). With
+        small training sets it labels many more markers
+        (``benchmarks/results/completion.md``, the labeler trained on one
+        walk: 5 people, recall 66 -> 85 %, no wrong label; 3 people, 1 ->
+        36 %, with 14 % of the labels wrong). Hard-negative mining never
+        uses it.
     tie_break_margin : float or None, default=None
         How :meth:`complete` answers a frame whose best labelings all label
         the same markers but disagree on which point is which (in a real
@@ -612,6 +647,14 @@ class PartialSolver(BaseEstimator):
         margin, gives the frame's labels. Best labelings that label
         different markers (one declares a marker occluded that another
         labels) are never decided this way.
+    scale_augmentation : array-like of float or None, default=None
+        People of other sizes to learn from: :meth:`fit` also trains on
+        every training frame (and its clutter) scaled about its centroid by
+        each factor, e.g. ``(0.9, 1.1)``. Only the features in millimetres
+        change (distances, height differences, signed volumes), and they
+        widen the way a taller or smaller person widens them, where the
+        verifier's ``tolerance`` widens every interval alike. Fit time grows
+        with the number of copies. ``None`` trains on the frames as given.
     n_negatives : int, default=4
         Permuted labelings per training frame for the verifier (see
         :func:`~sklearn_mocap.verifier.make_verifier_table`).
@@ -693,6 +736,7 @@ class PartialSolver(BaseEstimator):
         "node_budget": [Interval(numbers.Integral, 1, None, closed="left")],
         "forward_fallback": ["boolean"],
         "tie_break_margin": [None, Interval(numbers.Real, 0, None, closed="left")],
+        "scale_augmentation": [None, "array-like"],
         "n_negatives": [Interval(numbers.Integral, 1, None, closed="left")],
         "n_mining_rounds": [Interval(numbers.Integral, 0, None, closed="left")],
         "n_mining_frames": [Interval(numbers.Integral, 1, None, closed="left")],
@@ -714,6 +758,7 @@ class PartialSolver(BaseEstimator):
         node_budget=200_000,
         forward_fallback=False,
         tie_break_margin=None,
+        scale_augmentation=None,
         n_negatives=4,
         n_mining_rounds=3,
         n_mining_frames=1500,
@@ -732,6 +777,7 @@ class PartialSolver(BaseEstimator):
         self.node_budget = node_budget
         self.forward_fallback = forward_fallback
         self.tie_break_margin = tie_break_margin
+        self.scale_augmentation = scale_augmentation
         self.n_negatives = n_negatives
         self.n_mining_rounds = n_mining_rounds
         self.n_mining_frames = n_mining_frames
@@ -788,6 +834,10 @@ class PartialSolver(BaseEstimator):
                     f"groups must hold one entry per frame ({marker_arrays.shape[0]}); got shape {groups.shape}."
                 )
         clutter = _check_clutter(clutter, marker_arrays.shape[0])
+        if self.scale_augmentation is not None:
+            marker_arrays, groups, clutter = _scaled_copies(
+                marker_arrays, groups, clutter, _check_scale_factors(self.scale_augmentation)
+            )
         rng = check_random_state(self.random_state)
         seed_table, seed_verifier = rng.randint(np.iinfo(np.int32).max, size=2)
         # make_verifier_table's severities (2, 2, 3, 'random'), capped for two-marker subsets.

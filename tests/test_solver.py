@@ -371,11 +371,47 @@ def test_a_point_of_another_marker_set_next_to_a_marker_is_decided_by_fit(solver
 def test_a_solver_saved_before_its_newer_parameters_loads_with_their_old_behaviour(solver, held_out):
     frames, _ = held_out
     state = solver.__getstate__()
-    for name in ("forward_fallback", "tie_break_margin"):
+    for name in ("forward_fallback", "tie_break_margin", "scale_augmentation"):
         del state[name]
     old = PartialSolver.__new__(PartialSolver)
     old.__setstate__(state)
-    assert old.get_params()["tie_break_margin"] is None and old.get_params()["forward_fallback"] is False
+    params = old.get_params()
+    assert params["tie_break_margin"] is None and params["forward_fallback"] is False
+    assert params["scale_augmentation"] is None
     clone(old)
     for got, want in zip(old.complete(frames), solver.complete(frames)):
         np.testing.assert_array_equal(got, want)
+
+
+def test_scale_augmentation_accepts_a_person_of_another_size():
+    # Three people of nearly one size: a frame 10-15 % larger or smaller is outside
+    # every millimetre interval, unless the solver also learnt from scaled copies.
+    people = make_synthetic_gait(
+        n_people=3, n_frames_per_person=240, noise=1.0, leg_length_range=(800, 830), random_state=0
+    )
+    test = np.char.endswith(np.asarray(people.trials, dtype=str), "walk-02")
+    arrays, groups = people.marker_arrays[~test], np.asarray(people.groups)[~test]
+    held = people.marker_arrays[test][::6]
+    centre = np.nanmean(held, axis=1, keepdims=True)
+    verifier = _verifier(tolerance=0.5)
+
+    def share_exactly_right(solver, factor):
+        frames, truth = markers_to_frames(centre + factor * (held - centre), random_state=1)
+        return _exactly_right(solver.complete(frames), truth).mean()
+
+    plain = PartialSolver(verifier=verifier, max_occluded=15, n_mining_frames=200, random_state=0)
+    plain.fit(arrays, groups=groups)
+    scaled = clone(plain).set_params(scale_augmentation=(0.85, 1.15)).fit(arrays, groups=groups)
+    for solver in (plain, scaled):
+        assert share_exactly_right(solver, 1.0) == 1.0
+    for factor in (0.9, 1.1, 1.15):
+        assert share_exactly_right(plain, factor) <= 0.2
+        assert share_exactly_right(scaled, factor) == 1.0
+
+
+@pytest.mark.parametrize("factors", [(0.9, 0.0), (np.nan,), (-1.1,)])
+def test_scale_augmentation_needs_positive_factors(people, split, factors):
+    train, _ = split
+    solver = PartialSolver(verifier=_verifier(), subset=[0, 1, 2], scale_augmentation=factors, random_state=0)
+    with pytest.raises(ValueError, match="scale_augmentation must hold positive finite factors"):
+        solver.fit(people.marker_arrays[train])

@@ -22,9 +22,9 @@ classic constraint-search devices:
   enough points of their own (a largest matching of markers to the points of
   their domains) for the round's number of labeled markers.
 
-On gait-mcgill frames it needs 6-28 times fewer nodes than the fixed-order
-search, but a node costs more (the checks it applies ahead): 1.5 times
-faster on frames with 4 occlusions, 2-3 times slower on complete frames and
+On gait-mcgill frames it needs 5-20 times fewer nodes than the fixed-order
+search, but a node costs more (the checks it applies ahead): 1.2 times
+faster on frames with 4 occlusions, 2-3.4 times slower on complete frames and
 raw clouds (``benchmarks/results/completion.md``). So the solver runs it
 only on the frames that the fixed-order search gives up at its budget, and
 only with ``PartialSolver(forward_fallback=True)``.
