@@ -532,7 +532,7 @@ def _scaled_copies(marker_arrays, groups, clutter, factors):
     The copies keep their person (``groups``) and carry their own clutter
     scaled about the same point, so a copy is the same capture of a
     smaller or larger person. Only the features in millimetres
-    (distances, height differences, volumes) change.
+    (distances, height differences) change.
     """
     present = ~np.isnan(marker_arrays[:, :, 0])
     # A frame without markers is scaled about the origin (it teaches nothing either way).
@@ -651,7 +651,7 @@ class PartialSolver(BaseEstimator):
         People of other sizes to learn from: :meth:`fit` also trains on
         every training frame (and its clutter) scaled about its centroid by
         each factor, e.g. ``(0.9, 1.1)``. Only the features in millimetres
-        change (distances, height differences, signed volumes), and they
+        change (distances, height differences), and they
         widen the way a taller or smaller person widens them, where the
         verifier's ``tolerance`` widens every interval alike. Fit time grows
         with the number of copies. ``None`` trains on the frames as given.
