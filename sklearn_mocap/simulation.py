@@ -332,6 +332,29 @@ def add_ghosts(
     return out_frames, out_labels
 
 
+def _marker_centroids(marker_arrays) -> np.ndarray:
+    """Per frame, the mean of its present markers; the origin for a frame without any.
+
+    Parameters
+    ----------
+    marker_arrays : ndarray of shape (n_frames, n_markers, 3)
+        NaN for absent markers.
+
+    Returns
+    -------
+    centroids : ndarray of shape (n_frames, 3)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.array([[[0.0, 0, 0], [2, 4, 6], [np.nan] * 3], [[np.nan] * 3] * 3])
+    >>> _marker_centroids(X).tolist()
+    [[1.0, 2.0, 3.0], [0.0, 0.0, 0.0]]
+    """
+    counts = np.sum(~np.isnan(marker_arrays[:, :, 0]), axis=1)
+    return np.where(counts[:, None] > 0, np.nansum(marker_arrays, axis=1) / np.maximum(counts, 1)[:, None], 0.0)
+
+
 def _rotations(angles, axis: int) -> np.ndarray:
     c, s = np.cos(angles), np.sin(angles)
     R = np.zeros((angles.size, 3, 3))
@@ -405,11 +428,7 @@ def random_rigid_motion(
     if as_array:
         arr = check_marker_arrays(X)
         n_frames = arr.shape[0]
-        with np.errstate(invalid="ignore"):
-            counts = np.sum(~np.isnan(arr[:, :, 0]), axis=1)
-            centroid = np.where(
-                counts[:, None] > 0, np.nansum(arr, axis=1) / np.maximum(counts, 1)[:, None], 0.0
-            )
+        centroid = _marker_centroids(arr)
     else:
         frames = check_frames(X)
         n_frames = len(frames)

@@ -31,7 +31,7 @@ from ._kernels.search import (
 )
 from .frames import check_frames, check_labels, check_marker_arrays, frames_to_csr
 from .markers import MarkerModel, get_marker_model
-from .simulation import simulate_frames
+from .simulation import _marker_centroids, simulate_frames
 from .utils import numba_threads
 from .verifier import GeometricAdaBoostVerifier, make_verifier_table
 
@@ -534,13 +534,8 @@ def _scaled_copies(marker_arrays, groups, clutter, factors):
     smaller or larger person. Only the features in millimetres
     (distances, height differences) change.
     """
-    present = ~np.isnan(marker_arrays[:, :, 0])
     # A frame without markers is scaled about the origin (it teaches nothing either way).
-    centre = np.where(
-        present.any(axis=1)[:, None],
-        np.nansum(marker_arrays, axis=1) / np.maximum(present.sum(axis=1), 1)[:, None],
-        0.0,
-    )
+    centre = _marker_centroids(marker_arrays)
     arrays = [marker_arrays]
     scaled_clutter = None if clutter is None else list(clutter)
     for factor in factors:
