@@ -197,6 +197,27 @@ def pooled_table(results, folds, methods):
     return pd.DataFrame(rows)
 
 
+def without_trial_table(results, folds, methods, trials, trial=MISLABELED_TRIAL):
+    """Pooled ``real`` rates without the frames of ``trial``.
+
+    The probable mislabel's ground truth is incomplete (long gaps in model
+    markers, 34 unlabeled trajectories): a label there on a point the file
+    leaves unlabeled counts as wrong even where it is the marker.
+    """
+    by_key = {(r["method"], r["fold"]): r for r in results}
+    rows = []
+    for method in methods:
+        truth, predicted = [], []
+        for fold in folds:
+            condition = fold.conditions["real"]
+            keep = trials[condition.source_index] != trial
+            truth += [labels for labels, k in zip(condition.labels, keep) if k]
+            predicted += [labels for labels, k in zip(by_key[(method, fold.fold)]["predicted"]["real"], keep) if k]
+        rows.append({"method": method, "condition": f"real without {trial.rsplit('/', 1)[-1]}",
+                     "frames": len(truth), **_scores(truth, predicted)})
+    return pd.DataFrame(rows)
+
+
 def _grid(pooled, method, metric, occlusions, ghosts):
     """One method's metric as a table: occlusions down, ghosts across."""
     sub = pooled[pooled.method == method].set_index("condition")
@@ -244,6 +265,9 @@ def write_report(args, data, folds, results, methods, started, elapsed, load_bef
     real_rows = pooled[pooled.condition.isin(["real", "real-markers"])][
         ["method", "condition", "frames", "FA %", "FO %", "recall %", "ghost rejection %", "frames/s", "budget exhausted %"]
     ]
+    if "real" in folds[0].conditions:
+        clean = without_trial_table(results, folds, methods, np.asarray(data.trials))
+        real_rows = pd.concat([real_rows, clean], ignore_index=True).sort_values("method", kind="stable")
     real_folds = per_fold[per_fold.condition == "real"][["method", "fold", "frames", "FA %", "FO %", "recall %", "ghost rejection %"]]
 
     held_out = "; ".join(f"fold {f.fold}: {' '.join(f.held_out)}" for f in folds)
@@ -287,6 +311,10 @@ def write_report(args, data, folds, results, methods, started, elapsed, load_bef
         markdown_table(headline),
         "",
         "## Real clouds",
+        "",
+        f"`real without {MISLABELED_TRIAL.rsplit('/', 1)[-1]}`: the same frames without those of the probable "
+        "mislabel, whose ground truth leaves model markers unlabeled for long stretches (a label on such a point "
+        "counts as wrong).",
         "",
         markdown_table(real_rows),
         "",
@@ -332,6 +360,7 @@ def write_report(args, data, folds, results, methods, started, elapsed, load_bef
         "options": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
         "headline": headline.to_dict(orient="records"),
         "pooled": pooled.to_dict(orient="records"),
+        "real": real_rows.to_dict(orient="records"),
     }
     Path(f"{stem}.json").write_text(json.dumps(summary, indent=1, default=float))
     return stem

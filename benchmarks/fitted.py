@@ -32,8 +32,8 @@ from sklearn_mocap.frames import markers_to_frames
 DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn_mocap_fitted"))
 #: Bump when the labeler's fit changes in a way the parameters do not show
 #: (3: the default completion solver's tie-break; older labelers load without it;
-#: 4: its scale augmentation).
-_FORMAT_VERSION = 4
+#: 4: its scale augmentation; 5: its forward fallback).
+_FORMAT_VERSION = 5
 
 
 def training_clutter(data, index):

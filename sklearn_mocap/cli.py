@@ -9,10 +9,12 @@
   on labeled trials, on their raw clouds or with simulated occlusions and ghosts;
 * ``demo``: the README's main job, on built-in synthetic people (no files needed).
 
-``--forward-fallback`` (``train``, ``label``, ``evaluate``) searches the frames
-the completion pass gives up at its node budget once more with forward
-checking: with a model trained on one walk of 5 people it labels 85 % of the
-markers of a new person's raw clouds instead of 66 %, none wrong (see
+The completion pass searches the frames it gives up at its node budget once
+more with forward checking (on by default since models trained by this
+version; ``--no-forward-fallback`` turns it off, ``--forward-fallback`` turns
+it on for ``label`` and ``evaluate`` with a model saved before): with a model
+trained on one walk of 5 people it labels 85 % of the markers of a new
+person's raw clouds instead of 66 %, none wrong (see
 ``benchmarks/results/completion.md``).
 
 Errors (a missing or unreadable file, a model and a file with other markers)
@@ -35,8 +37,9 @@ _READABLE = (".c3d", ".trc", ".csv", ".tsv")
 
 _FORWARD_FALLBACK_HELP = (
     "search the frames the completion pass gives up at its node budget again with forward checking "
-    "(PartialSolver(forward_fallback=True)): more labels from a model trained on few people, at some speed; "
-    "for label and evaluate it applies to the saved model without refitting"
+    "(PartialSolver(forward_fallback=...)): more labels on raw clouds, at some speed; on by default for a "
+    "model trained now; for label and evaluate it sets the saved model's pass without refitting "
+    "(default: as saved)"
 )
 
 
@@ -73,8 +76,8 @@ def _people(paths, group_by):
     return people
 
 
-def _load_labeler(path, forward_fallback=False):
-    """The fitted labeler saved at ``path``; ``forward_fallback`` turns the fallback search on in its completion pass."""
+def _load_labeler(path, forward_fallback=None):
+    """The fitted labeler saved at ``path``; ``forward_fallback`` (unless ``None``) sets its completion pass's fallback."""
     import joblib
 
     from .labeler import MarkerLabeler
@@ -88,11 +91,13 @@ def _load_labeler(path, forward_fallback=False):
         raise ValueError(f"{path}: not a model saved by 'sklearn-mocap train' ({exc.__class__.__name__})") from None
     if not isinstance(labeler, MarkerLabeler) or not hasattr(labeler, "model_"):
         raise ValueError(f"{path}: not a fitted MarkerLabeler (saved by 'sklearn-mocap train')")
-    if forward_fallback:
+    if forward_fallback is not None:
         if labeler.completion_ is None:
-            raise ValueError(f"{path}: --forward-fallback needs a model trained with the completion pass")
-        # A labeling-time setting of the completion solver: nothing of the fit changes.
-        labeler.completion_.set_params(forward_fallback=True)
+            if forward_fallback:
+                raise ValueError(f"{path}: --forward-fallback needs a model trained with the completion pass")
+        else:
+            # A labeling-time setting of the completion solver: nothing of the fit changes.
+            labeler.completion_.set_params(forward_fallback=bool(forward_fallback))
     return labeler
 
 
@@ -122,10 +127,12 @@ def _train(args) -> int:
 
         strategy = GreedyBottomUp(max_candidates=args.max_candidates)
     completion_solver = None
-    if args.forward_fallback:
-        if args.no_completion:
+    if args.forward_fallback is not None:
+        if args.no_completion and args.forward_fallback:
             raise ValueError("--forward-fallback needs the completion pass (drop --no-completion)")
-        completion_solver = _default_completion_solver(model.n_markers, args.occlusions, forward_fallback=True)
+        completion_solver = _default_completion_solver(
+            model.n_markers, args.occlusions, forward_fallback=args.forward_fallback
+        )
     labeler = MarkerLabeler(
         markers=model,
         vertical_axis=None,
@@ -143,9 +150,10 @@ def _train(args) -> int:
     out = Path(args.output)
     with _atomic_target(out, suffix=out.suffix) as tmp:
         joblib.dump(labeler, tmp)
+    fallback = labeler.completion_ is not None and labeler.completion_.forward_fallback
     print(f"Saved the labeler ({len(labeler.ensemble_.solvers_)} partial solvers"
           f"{', completion on' if labeler.completion_ is not None else ''}"
-          f"{' with the forward-checking fallback' if args.forward_fallback else ''}) to {out} "
+          f"{' with the forward-checking fallback' if fallback else ''}) to {out} "
           f"in {labeler.fit_seconds_:.0f} s.")
     return 0
 
@@ -280,7 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--max-candidates", type=int, default=None,
                        help="candidate subsets the greedy bottom-up search keeps per size (default: its own)")
     train.add_argument("--no-completion", action="store_true", help="the paper's ensemble only")
-    train.add_argument("--forward-fallback", action="store_true", help=_FORWARD_FALLBACK_HELP)
+    train.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
     train.add_argument("--group-by", choices=["folder", "file"], default="folder",
                        help="person of a trial: its first folder below the trials' common folder (default) "
                             "or the file itself")
@@ -292,7 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
     label.add_argument("model", help="model file from 'train'")
     label.add_argument("input", help="capture to label (C3D, TRC, CSV or TSV); its labels are discarded")
     label.add_argument("-o", "--output", required=True, help="labeled file: .c3d, .trc, .csv or .tsv")
-    label.add_argument("--forward-fallback", action="store_true", help=_FORWARD_FALLBACK_HELP)
+    label.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
     label.set_defaults(run=_label)
 
     evaluate = sub.add_parser("evaluate", help="per-marker FA / FO / recall on labeled trials")
@@ -302,7 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
                           help="markers removed per frame (default 0: the raw clouds as recorded)")
     evaluate.add_argument("--ghosts", type=int, default=0, help="stray points added per frame (default 0)")
     evaluate.add_argument("--seed", type=int, default=0, help="random seed of the simulation (default 0)")
-    evaluate.add_argument("--forward-fallback", action="store_true", help=_FORWARD_FALLBACK_HELP)
+    evaluate.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
     evaluate.set_defaults(run=_evaluate)
 
     demo = sub.add_parser("demo", help="fit on synthetic people, label held-out ones, print the table")

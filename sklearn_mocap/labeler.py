@@ -57,6 +57,10 @@ _COMPLETION_TIE_BREAK = 1.0
 #: The sizes of people it also learns from (``PartialSolver.scale_augmentation``):
 #: nine training people do not span the sizes of the next ones.
 _COMPLETION_SCALES = (0.95, 1.05)
+#: Frames the fixed-order search gives up at its node budget are searched
+#: again with forward checking (``PartialSolver.forward_fallback``): on raw
+#: clouds a tenth of the present markers were in such frames.
+_COMPLETION_FORWARD_FALLBACK = True
 
 
 def _default_completion_solver(n_markers, n_occlusions, **params):
@@ -71,7 +75,7 @@ def _default_completion_solver(n_markers, n_occlusions, **params):
     defaults = dict(
         verifier=verifier, max_occluded=n_markers, n_occlusions=n_occlusions,
         max_solutions=_COMPLETION_SOLUTIONS, tie_break_margin=_COMPLETION_TIE_BREAK,
-        scale_augmentation=_COMPLETION_SCALES,
+        scale_augmentation=_COMPLETION_SCALES, forward_fallback=_COMPLETION_FORWARD_FALLBACK,
     )
     return PartialSolver(**{**defaults, **params})
 

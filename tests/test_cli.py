@@ -35,8 +35,8 @@ def test_module_entry_point_shows_help():
 # --- train / label / evaluate on real trials -------------------------------------------
 
 # Five people: trained on three, the completion solver's few checks leave the 59-point raw
-# clouds of a new person to a search that runs out of its node budget (no labels at all, unless
-# --forward-fallback: benchmarks/results/completion.md).
+# clouds of a new person to a search that runs out of its node budget (no labels at all
+# without the forward fallback: benchmarks/results/completion.md).
 TRAIN_PEOPLE = ["HC030A", "HC031A", "HC032A", "HC036A", "HC038A"]
 
 
@@ -120,15 +120,17 @@ def _printed_rates(out):
 @pytest.mark.real_data
 def test_forward_fallback_labels_more_of_a_new_persons_raw_clouds(trained, capsys):
     # The frames the completion search gives up on (a third of this walk for a model of five
-    # people) get searched again on request, without refitting the saved model.
+    # people) are searched again by default; --no-forward-fallback and --forward-fallback set
+    # that on the saved model without refitting.
     model, root = trained
     rates = {}
-    for extra in ([], ["--forward-fallback"]):
+    for extra in ([], ["--no-forward-fallback"], ["--forward-fallback"]):
         assert main(["evaluate", str(model), str(_trial(root, "HC033A")), *extra]) == 0
-        rates[bool(extra)] = _printed_rates(capsys.readouterr().out)
-    (fa_off, recall_off), (fa_on, recall_on) = rates[False], rates[True]
+        rates[tuple(extra)] = _printed_rates(capsys.readouterr().out)
+    (fa_on, recall_on), (fa_off, recall_off) = rates[()], rates[("--no-forward-fallback",)]
     assert recall_on > recall_off + 5
     assert fa_on <= fa_off + 0.5
+    assert rates[("--forward-fallback",)] == rates[()]
 
 
 @pytest.mark.real_data
