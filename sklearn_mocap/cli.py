@@ -10,12 +10,13 @@
 * ``demo``: the README's main job, on built-in synthetic people (no files needed).
 
 The completion pass searches the frames it gives up at its node budget once
-more with forward checking (on by default since models trained by this
-version; ``--no-forward-fallback`` turns it off, ``--forward-fallback`` turns
-it on for ``label`` and ``evaluate`` with a model saved before): with a model
-trained on one walk of 5 people it labels 85 % of the markers of a new
-person's raw clouds instead of 66 %, none wrong (see
-``benchmarks/results/completion.md``).
+more with forward checking, on by default in a model ``train`` saves:
+``--no-forward-fallback`` (``train``, ``label``, ``evaluate``) turns it off,
+``--forward-fallback`` turns it on for ``label`` and ``evaluate`` with a model
+saved before it was the default. On the raw clouds of people not trained on
+it takes the recall from 83 to 88 % (``benchmarks/results/peers.md``); with a
+model trained on one walk of 5 people from 66 to 85 %, none wrong
+(``benchmarks/results/completion.md``).
 
 Errors (a missing or unreadable file, a model and a file with other markers)
 print one line and exit with status 1; files are written atomically, so a

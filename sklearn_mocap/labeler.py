@@ -58,8 +58,8 @@ _COMPLETION_TIE_BREAK = 1.0
 #: nine training people do not span the sizes of the next ones.
 _COMPLETION_SCALES = (0.95, 1.05)
 #: Frames the fixed-order search gives up at its node budget are searched
-#: again with forward checking (``PartialSolver.forward_fallback``): on raw
-#: clouds a tenth of the present markers were in such frames.
+#: again with forward checking (``PartialSolver.forward_fallback``): 8.6 % of
+#: the present markers of gait-mcgill raw clouds were in such frames.
 _COMPLETION_FORWARD_FALLBACK = True
 
 
@@ -171,7 +171,8 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
     completion_solver : PartialSolver or None, default=None
         Template of the completion solver, fitted on the full model.
         ``None``: ``PartialSolver(max_occluded=n_markers, max_solutions=64,
-        tie_break_margin=1.0, scale_augmentation=(0.95, 1.05))`` with
+        tie_break_margin=1.0, scale_augmentation=(0.95, 1.05),
+        forward_fallback=True)`` with
         ``n_occlusions`` as above and the
         verifier ``GeometricAdaBoostVerifier(feature_kinds='all',
         tolerance=0.5, target_false_acceptance=1e-4, max_features=1200)``.
@@ -199,7 +200,10 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         (factors 0.9 and 1.1: 91.22 % / 0.31 % and 77.99 % / 0.42 %;
         0.85 and 1.15: 89.82 / 0.28 and 80.98 / 0.49). Widening every
         interval instead (``tolerance``) accepts more wrong labelings than
-        new people.
+        new people. The forward fallback: 8.6 % of the present markers of
+        those raw clouds were in frames the search gave up at its node
+        budget; searched again, recall 83.46 -> 87.92 % (see
+        ``forward_fallback`` of :class:`~sklearn_mocap.solver.PartialSolver`).
     clutter_negatives : bool, default=True
         When the training frames hold points that are no marker of the
         model (label ``-1``: the lab's other marker sets, fragments), the

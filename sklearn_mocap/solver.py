@@ -618,13 +618,18 @@ class PartialSolver(BaseEstimator):
         Search the frames that :meth:`complete` gives up at ``node_budget``
         again, with forward checking (:mod:`~sklearn_mocap._kernels.forward`:
         the answer an unlimited search would give, in far fewer but dearer
-        nodes; same budget). Off by default: a frame that exhausts the
-        budget is one whose verifier accepts very many labelings, and the
-        labels recovered there are the least reliable (gait-mcgill raw
-        clouds of people not trained on, the labeler's completion solver
-        fitted on 9 people, without ``tie_break_margin``: wrong labels 0.29
-        -> 0.59 %, recall 66 -> 74 %, labeling about 1.4x slower). With
-        small training sets it labels many more markers
+        nodes; same budget). A frame that exhausts the budget is one whose
+        verifier accepts very many labelings (a cloud full of other markers,
+        a verifier of few people). Off for a solver of its own; the
+        labeler's default completion solver turns it on. Measured there
+        (gait-mcgill raw clouds of people not trained on, fitted on 9
+        people, 4 folds, ``benchmarks/results/peers.md``): recall 83.46 ->
+        87.92 %, wrong labels 0.41 -> 0.79 %, every added wrong label in the
+        frames of the probable mislabel HC040A14, whose file leaves model
+        markers unlabeled for long stretches (without its frames: 87.27 ->
+        90.30 %, 0.18 -> 0.17 %); raw clouds label about twice as slowly
+        (one core, fold 0's people: 72 -> 34 frames/s, ``speed.md``).
+        With small training sets it is what labels the raw clouds at all
         (``benchmarks/results/completion.md``, the labeler trained on one
         walk: 5 people, recall 66 -> 85 %, no wrong label; 3 people, 1 ->
         36 %, with 14 % of the labels wrong). Hard-negative mining never

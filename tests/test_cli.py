@@ -122,7 +122,10 @@ def test_forward_fallback_labels_more_of_a_new_persons_raw_clouds(trained, capsy
     # The frames the completion search gives up on (a third of this walk for a model of five
     # people) are searched again by default; --no-forward-fallback and --forward-fallback set
     # that on the saved model without refitting.
+    import joblib
+
     model, root = trained
+    assert joblib.load(model).completion_.forward_fallback  # what train saves by default
     rates = {}
     for extra in ([], ["--no-forward-fallback"], ["--forward-fallback"]):
         assert main(["evaluate", str(model), str(_trial(root, "HC033A")), *extra]) == 0

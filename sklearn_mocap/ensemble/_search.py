@@ -23,7 +23,7 @@ from ..simulation import simulate_frames
 from ..solver import PartialSolver, _mining_frames
 from ..verifier import GeometricAdaBoostVerifier, make_verifier_table
 from ._integration import resolve_proposals
-from ._strategies import STRATEGIES, BaseSearchStrategy, CandidateResult
+from ._strategies import STRATEGIES, CandidateResult
 
 __all__ = ["PartialSolverEnsembleSearch"]
 
