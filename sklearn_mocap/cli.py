@@ -92,13 +92,11 @@ def _load_labeler(path, forward_fallback=None):
         raise ValueError(f"{path}: not a model saved by 'sklearn-mocap train' ({exc.__class__.__name__})") from None
     if not isinstance(labeler, MarkerLabeler) or not hasattr(labeler, "model_"):
         raise ValueError(f"{path}: not a fitted MarkerLabeler (saved by 'sklearn-mocap train')")
-    if forward_fallback is not None:
-        if labeler.completion_ is None:
-            if forward_fallback:
-                raise ValueError(f"{path}: --forward-fallback needs a model trained with the completion pass")
-        else:
-            # A labeling-time setting of the completion solver: nothing of the fit changes.
-            labeler.completion_.set_params(forward_fallback=bool(forward_fallback))
+    if forward_fallback and labeler.completion_ is None:
+        raise ValueError(f"{path}: --forward-fallback needs a model trained with the completion pass")
+    if forward_fallback is not None and labeler.completion_ is not None:
+        # A labeling-time setting of the completion solver: nothing of the fit changes.
+        labeler.completion_.set_params(forward_fallback=forward_fallback)
     return labeler
 
 
