@@ -8,7 +8,9 @@ bound). Both give the same answers; this measures what each costs and what
 the fallback recovers.
 
 * Kernels: fold 0's default labeler (``GroupKFold(4)`` by person, the
-  labeler of ``bench_speed.py``), its ensemble's labels fixed, both kernels on
+  labeler of ``bench_speed.py``), searching as its ``completion_mode``
+  says (by default from no label, its labels merged with the ensemble's
+  afterwards), both kernels on
   the completion pass of its held-out people's frames (4 simulated
   occlusions, complete frames, raw clouds): ms per frame on one thread (best
   of 3), search nodes, frames over the default budget (200,000 nodes), and
@@ -43,24 +45,37 @@ from common import load_average, machine, markdown_table  # noqa: E402
 from fitted import fitted_labeler, training_clutter  # noqa: E402
 from frozen import gait_frozen_folds  # noqa: E402
 
+from sklearn_mocap import MarkerLabeler  # noqa: E402
 from sklearn_mocap._kernels.completion import complete_batch  # noqa: E402
 from sklearn_mocap._kernels.forward import complete_batch_forward  # noqa: E402
 from sklearn_mocap._kernels.search import SEARCH_BUDGET_EXCEEDED  # noqa: E402
 from sklearn_mocap.datasets import gait_mcgill_path  # noqa: E402
 from sklearn_mocap.frames import frames_to_csr  # noqa: E402
+from sklearn_mocap.labeler import _COMPLETION_FORWARD_BUDGET  # noqa: E402
 from sklearn_mocap.utils import numba_threads  # noqa: E402
 
 KERNELS = {"fixed order": complete_batch, "forward checking": complete_batch_forward}
+#: Where the default labeler's completion search starts, by its ``completion_mode``.
+_STARTS = {"merge": "each search from no label (its `completion_mode='merge'`)",
+           "fixed": "the ensemble's labels fixed (its `completion_mode='fixed'`)"}
 SMALL_PEOPLE = ["HC030A", "HC031A", "HC032A", "HC036A", "HC038A"]
 NEW_PERSON = "HC033A"
 
 
 def _completion_args(labeler, frames):
-    """The completion pass's kernel arguments for ``frames``, the ensemble's labels fixed (as the labeler runs it)."""
+    """The completion pass's kernel arguments for ``frames``, as the labeler runs it.
+
+    With ``completion_mode='merge'`` (the default) the search starts from no
+    label; with ``'fixed'`` from the ensemble's labels.
+    """
     completion = labeler.completion_
     v = completion.verifier_
     points, offsets = frames_to_csr(frames, check=False)
-    mask, fixed = completion._fixed_state(np.concatenate(labeler.ensemble_.predict(frames)), offsets)
+    if labeler.completion_mode == "fixed":
+        given = np.concatenate(labeler.ensemble_.predict(frames))
+    else:
+        given = np.full(len(points), -1, dtype=np.int64)
+    mask, fixed = completion._fixed_state(given, offsets)
     n = completion.subset_.size
     args = (points, offsets, mask, np.ascontiguousarray(fixed), completion.order_,
             np.ascontiguousarray(completion.close_idx_), v.feature_kinds_, v.feature_markers_, v.feature_lower_,
@@ -166,6 +181,7 @@ def main(argv=None):
     pd.concat([kernels.assign(part="kernels"), small.assign(part="small training sets")]).to_csv(
         args.output / "completion.csv", index=False)
     command = "python benchmarks/bench_completion.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    start = _STARTS[MarkerLabeler().completion_mode]
     text = f"""# The completion search: fixed order, and forward checking for the frames over budget
 
 {started:%Y-%m-%d %H:%M}, {machine()}, load average before/after {load_before} / {load_average()};
@@ -173,8 +189,8 @@ command: `{command.strip()}` ({(time.perf_counter() - tic) / 60:.1f} min).
 
 ## Both kernels on the same searches
 
-Fold 0's default labeler (`GroupKFold(4)` by person; held-out people HC032A HC036A HC040A), its
-ensemble's labels fixed: the completion pass's search by each kernel, one thread, best of {args.repeats}.
+Fold 0's default labeler (`GroupKFold(4)` by person; held-out people HC032A HC036A HC040A),
+{start}: the completion pass's search by each kernel, one thread, best of {args.repeats}.
 A node is a point given to a marker. Budget: 200,000 nodes per frame.
 
 {markdown_table(kernels, digits=3)}
@@ -182,9 +198,10 @@ A node is a point given to a marker. Budget: 200,000 nodes per frame.
 ## Small training sets
 
 Trained by `sklearn-mocap train` on one straight walk of the first 3 or 5 of {' '.join(SMALL_PEOPLE)};
-the completion pass on the raw clouds of {NEW_PERSON}'s walk (every point of the capture, labels
-discarded), the ensemble's labels fixed. Wrong labels: share of the labels given; recall: share of
-the model markers present labeled correctly. A frame over budget keeps the ensemble's labels only.
+the completion pass's search on the raw clouds of {NEW_PERSON}'s walk (every point of the capture, labels
+discarded), {start}; the fallback with the labeler's own budget ({_COMPLETION_FORWARD_BUDGET:,}
+nodes). Wrong labels: share of the labels given; recall: share of the model markers present
+labeled correctly. A frame over budget keeps the labels it started from.
 
 {markdown_table(small, digits=2)}
 """

@@ -32,8 +32,10 @@ from sklearn_mocap.frames import markers_to_frames
 DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn_mocap_fitted"))
 #: Bump when the labeler's fit changes in a way the parameters do not show
 #: (3: the default completion solver's tie-break; older labelers load without it;
-#: 4: its scale augmentation; 5: its forward fallback).
-_FORMAT_VERSION = 5
+#: 4: its scale augmentation; 5: its forward fallback; 6: the labeler's
+#: completion_mode='merge' and the fallback's own node budget, which change
+#: ``completion_hit_rates_``; older labelers load with completion_mode='fixed').
+_FORMAT_VERSION = 6
 
 
 def training_clutter(data, index):

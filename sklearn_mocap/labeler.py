@@ -5,9 +5,11 @@ It chains what the other modules build: a
 method, Sec. 4) labels every frame through the labeling matrix, and a
 *completion* pass (beyond the paper) gives a second chance to every marker
 the ensemble left occluded: an occlusion-tolerant search over the model's
-full verifier (:meth:`~sklearn_mocap.solver.PartialSolver.complete`) keeps
-the ensemble's labels fixed, searches only the points still unlabeled, and
-adds a label only where every best labeling agrees on it.
+full verifier (:meth:`~sklearn_mocap.solver.PartialSolver.complete`) labels
+the frame on its own, and its labels join the ensemble's in the labeling
+matrix, so that a label stands only where the two do not contradict each
+other (``completion_mode="fixed"``: the search keeps the ensemble's labels
+fixed and searches only the points still unlabeled).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from sklearn.utils.parallel import Parallel, delayed
 from sklearn.utils.validation import check_is_fitted
 
 from .ensemble import GeneticSearch, GreedyBottomUp, GreedyTopDown, PartialSolverEnsembleSearch
+from .ensemble._integration import resolve_proposals
 from .ensemble._strategies import STRATEGIES
 from .frames import check_frames, check_labels, frames_to_csr, frames_to_markers
 from .markers import MarkerModel, get_marker_model
@@ -61,6 +64,12 @@ _COMPLETION_SCALES = (0.95, 1.05)
 #: again with forward checking (``PartialSolver.forward_fallback``): 8.6 % of
 #: the present markers of gait-mcgill raw clouds were in such frames.
 _COMPLETION_FORWARD_FALLBACK = True
+#: Its own node budget (``PartialSolver.forward_node_budget``): on gait-mcgill
+#: raw clouds it finishes 246 of the 312 frames it gets within 20,000 nodes
+#: (65 of the other 66 are fold 0's, where the probable mislabel is); those cost most.
+_COMPLETION_FORWARD_BUDGET = 20_000
+#: MarkerLabeler parameters newer than its first saved models, with the behaviour those had.
+_PARAMETERS_ADDED_LATER = {"completion_mode": "fixed"}
 
 
 def _default_completion_solver(n_markers, n_occlusions, **params):
@@ -76,16 +85,30 @@ def _default_completion_solver(n_markers, n_occlusions, **params):
         verifier=verifier, max_occluded=n_markers, n_occlusions=n_occlusions,
         max_solutions=_COMPLETION_SOLUTIONS, tie_break_margin=_COMPLETION_TIE_BREAK,
         scale_augmentation=_COMPLETION_SCALES, forward_fallback=_COMPLETION_FORWARD_FALLBACK,
+        forward_node_budget=_COMPLETION_FORWARD_BUDGET,
     )
     return PartialSolver(**{**defaults, **params})
 
 
-def _complete(completion, frames, fixed):
-    """The completion pass; a frame whose fixed labels its verifier rejects is searched from scratch."""
+def _complete(completion, frames, given, mode):
+    """The completion pass over the ensemble's labels ``given``; returns the labels of every point.
+
+    ``mode="merge"``: the completion solver labels every frame on its own
+    and its labels join the ensemble's in the labeling matrix
+    (:func:`_merge`). ``mode="fixed"``: the ensemble's labels stay fixed
+    and only the points still unlabeled are searched; a frame whose fixed
+    labels the verifier rejects is searched from scratch.
+    """
     points, offsets = frames_to_csr(frames, check=False)
     n = completion.subset_.size
-    given = np.concatenate(fixed) if fixed else np.empty(0, dtype=np.int64)
-    mask, local = completion._fixed_state(given, offsets)
+    flat_given = np.concatenate(given) if given else np.empty(0, dtype=np.int64)
+    if mode == "merge":
+        alone = completion._complete_csr(
+            points, offsets, np.ones(len(points), dtype=np.bool_), np.full((len(frames), n), -1), max_occluded=n
+        )
+        flat = _merge(offsets, flat_given, completion._point_labels(alone.labels, offsets), completion.model_.n_markers)
+        return [flat[offsets[i] : offsets[i + 1]] for i in range(len(frames))]
+    mask, local = completion._fixed_state(flat_given, offsets)
     result = completion._complete_csr(points, offsets, mask, local, max_occluded=n)
     labels = result.labels
     redo = np.flatnonzero(result.fixed_rejected)
@@ -103,8 +126,27 @@ def _complete(completion, frames, fixed):
     return [flat[offsets[i] : offsets[i + 1]] for i in range(len(frames))]
 
 
-def _label_chunk(ensemble, completion, frames):
-    """Labels and their evidence for one chunk of validated frames.
+def _merge(offsets, ensemble_labels, completion_labels, n_markers):
+    """Flat labels of two labelings of the same CSR frames, merged by the labeling matrix's rules.
+
+    Each labeling's labels are proposals (Sec. 4.3): a label both give, or
+    that one gives and the other leaves open, stands; a marker they put on
+    different points, and a point they give different markers, are left
+    unlabeled.
+    """
+    point_frame = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    by_ensemble, by_completion = np.flatnonzero(ensemble_labels >= 0), np.flatnonzero(completion_labels >= 0)
+    labels, _, _ = resolve_proposals(
+        point_frame,
+        np.concatenate([by_ensemble, by_completion]),
+        np.concatenate([ensemble_labels[by_ensemble], completion_labels[by_completion]]),
+        n_markers,
+    )
+    return labels
+
+
+def _label_chunk(ensemble, completion, frames, mode):
+    """Labels and their evidence for one chunk of validated frames (``mode``: see :func:`_complete`).
 
     ``source`` tells, per point, where its label comes from: 0 none, 1 the
     ensemble, 2 the completion pass.
@@ -112,9 +154,9 @@ def _label_chunk(ensemble, completion, frames):
     labels, n_agree, best = ensemble.predict(frames, return_evidence=True)
     source = [np.where(lab >= 0, 1, 0).astype(np.int8) for lab in labels]
     if completion is not None and frames:
-        completed = _complete(completion, frames, labels)
+        completed = _complete(completion, frames, labels, mode)
         for src, before, after in zip(source, labels, completed):
-            # Labels the pass added, or changed where it searched a frame again: now its own.
+            # Labels the pass added or changed are its own; ensemble labels it contradicts are gone.
             changed = after != before
             src[changed] = np.where(after[changed] >= 0, 2, 0)
         labels = completed
@@ -134,13 +176,14 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
     :class:`~sklearn_mocap.ensemble.PartialSolverEnsembleSearch` (its
     proposals merged through the labeling matrix) and, with
     ``complete=True``, a completion pass for the markers it left occluded
-    (see :meth:`~sklearn_mocap.solver.PartialSolver.complete`): the
-    ensemble's labels stay fixed, only the points still unlabeled are
-    searched, and a marker gets a point where every best labeling accepted
-    by the full model's verifier gives it that point; where the best
-    labelings label the same markers with different points (a marker of
-    another set next to a model marker), the one that fits the verifier's
-    intervals best, by a margin, decides.
+    (see :meth:`~sklearn_mocap.solver.PartialSolver.complete`): a search
+    over the full model's verifier, in which a marker gets a point where
+    every best labeling the verifier accepts gives it that point; where the
+    best labelings label the same markers with different points (a marker
+    of another set next to a model marker), the one that fits the
+    verifier's intervals best, by a margin, decides. Its labels and the
+    ensemble's are merged by the labeling matrix's rules (see
+    ``completion_mode``).
 
     Parameters
     ----------
@@ -161,6 +204,27 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
     complete : bool, default=True
         Run the completion pass after the ensemble. Setting it to False on
         a labeler fitted with it labels with the ensemble alone.
+    completion_mode : {'merge', 'fixed'}, default='merge'
+        How the completion pass meets the ensemble's labels. ``'merge'``:
+        it searches every frame on its own, and its labels join the
+        ensemble's as one more proposal of the labeling matrix (Sec. 4.3): a
+        label that both give, or that one gives and the other leaves open,
+        stands; a marker they put on different points and a point they give
+        different markers are left unlabeled. ``'fixed'``: the ensemble's
+        labels stay fixed and only the points still unlabeled are searched
+        (a frame whose fixed labels the full verifier rejects is searched
+        from scratch), so that a wrong label of the ensemble is kept and
+        the pass labels the rest of the frame around it. Measured on
+        gait-mcgill (the peers' frames of ``benchmarks/bench_peers.py``:
+        people not trained on, 4 folds, 300 frames with 4 occlusions and 800
+        raw clouds per fold), ``'fixed'`` -> ``'merge'``: 4 occlusions,
+        wrong labels 0.345 -> 0.110 % at recall 89.69 -> 89.77 % (most of
+        the wrong labels were the completion's, built around a wrong label
+        of the ensemble), about 15 % slower (the search has no labels to
+        start from); raw clouds 0.789 -> 0.786 %, 87.92 -> 87.96 %.
+        Only labeling reads it: it can be changed on a fitted labeler
+        (``completion_hit_rates_`` stay as measured with the mode of the
+        fit). Labelers saved before it existed load with ``'fixed'``.
     n_occlusions : int, default=4
         Occlusions simulated per frame when hit rates are measured and when
         hard negatives are mined.
@@ -172,7 +236,7 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         Template of the completion solver, fitted on the full model.
         ``None``: ``PartialSolver(max_occluded=n_markers, max_solutions=64,
         tie_break_margin=1.0, scale_augmentation=(0.95, 1.05),
-        forward_fallback=True)`` with
+        forward_fallback=True, forward_node_budget=20_000)`` with
         ``n_occlusions`` as above and the
         verifier ``GeometricAdaBoostVerifier(feature_kinds='all',
         tolerance=0.5, target_false_acceptance=1e-4, max_features=1200)``.
@@ -203,7 +267,12 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         new people. The forward fallback: 8.6 % of the present markers of
         those raw clouds were in frames the search gave up at its node
         budget; searched again, recall 83.46 -> 87.92 % (see
-        ``forward_fallback`` of :class:`~sklearn_mocap.solver.PartialSolver`).
+        ``forward_fallback`` of :class:`~sklearn_mocap.solver.PartialSolver`);
+        the second search's own budget of 20,000 nodes (the first's is
+        200,000), with ``completion_mode='merge'``: recall 87.96 -> 87.73 %,
+        wrong labels 0.786 -> 0.503 % (all of the change in fold 0, mostly
+        the probable mislabel HC040A14's frames), raw clouds about a third
+        faster on one core.
     clutter_negatives : bool, default=True
         When the training frames hold points that are no marker of the
         model (label ``-1``: the lab's other marker sets, fragments), the
@@ -266,6 +335,7 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         "target_hit_rate": [Interval(numbers.Real, 0, 1, closed="both"), "array-like"],
         "strategy": [StrOptions(set(STRATEGIES)), HasMethods(["search"])],
         "complete": ["boolean"],
+        "completion_mode": [StrOptions({"merge", "fixed"})],
         "n_occlusions": [Interval(numbers.Integral, 0, None, closed="left")],
         "max_solver_size": [None, Interval(numbers.Integral, 2, None, closed="left")],
         "verifier": [None, HasMethods(["fit", "predict"])],
@@ -283,6 +353,7 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         target_hit_rate=0.9999,
         strategy="greedy-bottom-up",
         complete=True,
+        completion_mode="merge",
         n_occlusions=4,
         max_solver_size=6,
         verifier=None,
@@ -297,6 +368,7 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         self.target_hit_rate = target_hit_rate
         self.strategy = strategy
         self.complete = complete
+        self.completion_mode = completion_mode
         self.n_occlusions = n_occlusions
         self.max_solver_size = max_solver_size
         self.verifier = verifier
@@ -380,7 +452,7 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         points, offsets, truth = self.ensemble_._validation
         frames = [points[offsets[i] : offsets[i + 1]] for i in range(len(offsets) - 1)]
         before = self.ensemble_.predict(frames)
-        after = _complete(completion, frames, before)
+        after = _complete(completion, frames, before, self.completion_mode)
         added = np.concatenate(after) if after else np.empty(0, dtype=np.int64)
         was = np.concatenate(before) if before else np.empty(0, dtype=np.int64)
         new = (added >= 0) & (was < 0)
@@ -399,10 +471,10 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         # complete=False on a fitted labeler labels with the ensemble alone (the paper's method).
         completion = self.completion_ if self.complete else None
         if len(chunks) == 1:
-            outputs = [_label_chunk(self.ensemble_, completion, chunks[0])]
+            outputs = [_label_chunk(self.ensemble_, completion, chunks[0], self.completion_mode)]
         else:
             outputs = Parallel(n_jobs=self.n_jobs)(
-                delayed(_label_chunk)(self.ensemble_, completion, chunk) for chunk in chunks
+                delayed(_label_chunk)(self.ensemble_, completion, chunk, self.completion_mode) for chunk in chunks
             )
         return tuple([row for out in outputs for row in out[k]] for k in range(4))
 
@@ -516,6 +588,12 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         frames, mask = check_frames(X, return_mask=True)
         truth = check_labels(y, frames, self.model_.n_markers, marker_names=self.model_.names, mask=mask)
         return labeling_score(truth, self.predict(frames))
+
+    def __setstate__(self, state):
+        # A labeler saved before a parameter existed loads with what it did then.
+        for name, default in _PARAMETERS_ADDED_LATER.items():
+            state.setdefault(name, default)
+        super().__setstate__(state)
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

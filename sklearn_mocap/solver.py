@@ -575,7 +575,9 @@ def _check_subset(subset, model: MarkerModel) -> np.ndarray:
 
 
 #: Parameters of PartialSolver newer than its first saved models, with the behaviour those had.
-_PARAMETERS_ADDED_LATER = {"forward_fallback": False, "tie_break_margin": None, "scale_augmentation": None}
+_PARAMETERS_ADDED_LATER = {
+    "forward_fallback": False, "forward_node_budget": None, "tie_break_margin": None, "scale_augmentation": None,
+}
 
 
 class PartialSolver(BaseEstimator):
@@ -618,7 +620,7 @@ class PartialSolver(BaseEstimator):
         Search the frames that :meth:`complete` gives up at ``node_budget``
         again, with forward checking (:mod:`~sklearn_mocap._kernels.forward`:
         the answer an unlimited search would give, in far fewer but dearer
-        nodes; same budget). A frame that exhausts the budget is one whose
+        nodes; budget ``forward_node_budget``). A frame that exhausts the budget is one whose
         verifier accepts very many labelings (a cloud full of other markers,
         a verifier of few people). Off for a solver of its own; the
         labeler's default completion solver turns it on. Measured there
@@ -634,6 +636,17 @@ class PartialSolver(BaseEstimator):
         walk: 5 people, recall 66 -> 85 %, no wrong label; 3 people, 1 ->
         36 %, with 14 % of the labels wrong). Hard-negative mining never
         uses it.
+    forward_node_budget : int or None, default=None
+        Assignments the forward-checking search tries per frame
+        (``forward_fallback``) before giving the frame up; ``None``:
+        ``node_budget``. Where it finishes it needs far fewer nodes than the
+        fixed-order search; a frame it gives up keeps its fixed labels only.
+        The labeler's default completion solver sets 20,000 (its
+        ``node_budget`` 200,000): on gait-mcgill raw clouds it then finishes
+        246 of the 312 frames it gets instead of 306: recall 87.96 ->
+        87.73 %, wrong labels 0.786 -> 0.503 % (the change all in fold 0,
+        whose people include the probable mislabel HC040A14), a third
+        faster.
     tie_break_margin : float or None, default=None
         How :meth:`complete` answers a frame whose best labelings all label
         the same markers but disagree on which point is which (in a real
@@ -735,6 +748,7 @@ class PartialSolver(BaseEstimator):
         "max_solutions": [Interval(numbers.Integral, 2, None, closed="left")],
         "node_budget": [Interval(numbers.Integral, 1, None, closed="left")],
         "forward_fallback": ["boolean"],
+        "forward_node_budget": [None, Interval(numbers.Integral, 1, None, closed="left")],
         "tie_break_margin": [None, Interval(numbers.Real, 0, None, closed="left")],
         "scale_augmentation": [None, "array-like"],
         "n_negatives": [Interval(numbers.Integral, 1, None, closed="left")],
@@ -757,6 +771,7 @@ class PartialSolver(BaseEstimator):
         max_solutions=2,
         node_budget=200_000,
         forward_fallback=False,
+        forward_node_budget=None,
         tie_break_margin=None,
         scale_augmentation=None,
         n_negatives=4,
@@ -776,6 +791,7 @@ class PartialSolver(BaseEstimator):
         self.max_solutions = max_solutions
         self.node_budget = node_budget
         self.forward_fallback = forward_fallback
+        self.forward_node_budget = forward_node_budget
         self.tie_break_margin = tie_break_margin
         self.scale_augmentation = scale_augmentation
         self.n_negatives = n_negatives
@@ -1027,7 +1043,10 @@ class PartialSolver(BaseEstimator):
         n = self.subset_.size
         limit = max(int(self.max_occluded), 0) if max_occluded is None else int(max_occluded)
         fixed = np.ascontiguousarray(fixed, dtype=np.int64)
-        args = (
+        budget = int(self.node_budget if node_budget is None else node_budget)
+        forward_budget = budget if self.forward_node_budget is None else int(self.forward_node_budget)
+        n_solutions = int(self.max_solutions if max_solutions is None else max_solutions)
+        search = (
             self.order_,
             np.ascontiguousarray(self.close_idx_),
             v.feature_kinds_,
@@ -1037,11 +1056,11 @@ class PartialSolver(BaseEstimator):
             v.vertical_axis_,
             min(_MIN_COMPLETION_MARKERS, n),
             limit,
-            int(self.node_budget if node_budget is None else node_budget),
-            int(self.max_solutions if max_solutions is None else max_solutions),
         )
         with numba_threads(self.n_jobs):
-            labels, best, n_best, solutions, nodes, status = complete_batch(points, offsets, mask, fixed, *args)
+            labels, best, n_best, solutions, nodes, status = complete_batch(
+                points, offsets, mask, fixed, *search, budget, n_solutions
+            )
             redo = np.flatnonzero(status == SEARCH_BUDGET_EXCEEDED) if forward_fallback else np.empty(0, dtype=int)
             if redo.size:
                 sizes = np.diff(offsets)[redo]
@@ -1050,7 +1069,7 @@ class PartialSolver(BaseEstimator):
                 sub_offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
                 again = complete_batch_forward(
                     np.ascontiguousarray(points[take]), sub_offsets, np.ascontiguousarray(mask[take]), fixed[redo],
-                    *args,
+                    *search, forward_budget, n_solutions,
                 )
                 labels[redo], best[redo], n_best[redo], solutions[redo] = again[:4]
                 nodes[redo] += again[4]

@@ -14,6 +14,7 @@ from sklearn.model_selection import GridSearchCV, GroupKFold, cross_val_score, c
 from sklearn.pipeline import make_pipeline
 
 from sklearn_mocap import MarkerLabeler
+from sklearn_mocap.labeler import _complete
 from sklearn_mocap.datasets import make_synthetic_gait
 from sklearn_mocap.ensemble import GreedyBottomUp
 from sklearn_mocap.metrics import false_assignment_rate, get_scorer, present_recall
@@ -115,6 +116,43 @@ def test_completion_labels_more_without_more_false_assignments(fitted, held_out)
     # measure hit rates: wrong labels stay rare (4.2 % measured; the ensemble's 3.2 %).
     # Its false assignments on real people: test_completion_on_real_people_not_trained_on.
     assert false_assignment_rate(truth, with_completion) < 0.1
+
+
+def test_a_wrong_ensemble_label_does_not_spread(fitted, people, split):
+    """The completion pass merges with the ensemble: a label it contradicts is dropped, not built on."""
+    _, test, _ = split
+    arrays = people.marker_arrays[test][:40]
+    frames, truth = simulate_frames(arrays, random_state=3)
+    names = list(fitted.model_.names)
+    heel, toe = names.index("LHEE"), names.index("LTOE")
+    nothing = [np.full(len(f), -1) for f in frames]
+    alone = _complete(fitted.completion_, frames, nothing, "merge")
+    right = [i for i, (a, t) in enumerate(zip(alone, truth)) if np.array_equal(a, t)]
+    assert len(right) >= 10  # complete frames of new people: the pass alone labels them all
+    for i in right:
+        # An ensemble that took the toe for the heel.
+        given = np.full(len(frames[i]), -1)
+        given[truth[i] == toe] = heel
+        merged = _complete(fitted.completion_, [frames[i]], [given], "merge")[0]
+        want = truth[i].copy()
+        want[np.isin(want, [heel, toe])] = -1  # the matrix's rules: both left unlabeled
+        np.testing.assert_array_equal(merged, want)
+        # completion_mode="fixed" keeps the ensemble's label and labels around it.
+        kept = _complete(fitted.completion_, [frames[i]], [given], "fixed")[0]
+        assert kept[truth[i] == toe].tolist() == [heel]
+
+
+def test_a_labeler_saved_before_completion_mode_loads_with_the_fixed_labels(fitted, held_out):
+    frames, _ = held_out
+    state = fitted.__getstate__()
+    del state["completion_mode"]
+    old = MarkerLabeler.__new__(MarkerLabeler)
+    old.__setstate__(state)
+    assert old.get_params()["completion_mode"] == "fixed"
+    clone(old)
+    fixed = pickle.loads(pickle.dumps(fitted)).set_params(completion_mode="fixed")
+    for got, want in zip(old.predict(frames), fixed.predict(frames)):
+        np.testing.assert_array_equal(got, want)
 
 
 def test_confidence_comes_from_the_evidence(fitted, held_out):

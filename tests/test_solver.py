@@ -333,6 +333,9 @@ def test_frames_over_the_node_budget_are_searched_again_with_forward_checking(so
     got = small.complete(frames, max_occluded=15)
     for i in np.flatnonzero(~rescued):
         np.testing.assert_array_equal(got[i], want[i])
+    # forward_node_budget bounds the second search on its own: at one node it gives every such frame up.
+    tight = copy.deepcopy(small).set_params(forward_node_budget=1)
+    np.testing.assert_array_equal(tight._complete_csr(**search).budget_exceeded, given_up)
 
 
 def test_a_point_of_another_marker_set_next_to_a_marker_is_decided_by_fit(solver, held_out):
@@ -371,13 +374,13 @@ def test_a_point_of_another_marker_set_next_to_a_marker_is_decided_by_fit(solver
 def test_a_solver_saved_before_its_newer_parameters_loads_with_their_old_behaviour(solver, held_out):
     frames, _ = held_out
     state = solver.__getstate__()
-    for name in ("forward_fallback", "tie_break_margin", "scale_augmentation"):
+    for name in ("forward_fallback", "forward_node_budget", "tie_break_margin", "scale_augmentation"):
         del state[name]
     old = PartialSolver.__new__(PartialSolver)
     old.__setstate__(state)
     params = old.get_params()
     assert params["tie_break_margin"] is None and params["forward_fallback"] is False
-    assert params["scale_augmentation"] is None
+    assert params["scale_augmentation"] is None and params["forward_node_budget"] is None
     clone(old)
     for got, want in zip(old.complete(frames), solver.complete(frames)):
         np.testing.assert_array_equal(got, want)
