@@ -12,7 +12,8 @@
   markers (the 15-marker model and a 34-marker full-body Plug-in Gait model
   read from the same files) on the same frames. Every fit runs in its own
   process with ``n_jobs=2``; its peak memory is the resident set of that
-  process and of its largest worker (``ru_maxrss``).
+  process and of its largest worker (``VmHWM``: their own memory, not the
+  parent's resident set that ``ru_maxrss`` carries over a fork and exec).
 
     python benchmarks/bench_speed.py            # about 7 minutes on 2 cores
     python benchmarks/bench_speed.py --quick    # small sizes: a smoke run
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
+import os
 import subprocess
 import sys
 import time
@@ -106,13 +107,36 @@ def _fit_child(spec: str) -> None:
     tic = time.perf_counter()
     labeler = MarkerLabeler(markers=data.model, random_state=0, n_jobs=2).fit(frames, labels, groups=data.groups[idx])
     seconds = time.perf_counter() - tic
-    get_reusable_executor().shutdown(wait=True)  # reap the workers: their peak memory is then counted
+    workers = max((_peak_mb(pid) for pid in _child_pids()), default=float("nan"))  # before they are reaped
+    get_reusable_executor().shutdown(wait=True)
     print(json.dumps({
         "fit s": seconds, "frames": int(idx.size), "markers": data.model.n_markers,
         "solvers": len(labeler.ensemble_.solvers_), "candidates": int(labeler.ensemble_.n_candidates_),
-        "peak MB (main)": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-        "peak MB (largest worker)": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
+        "peak MB (main)": _peak_mb("self"), "peak MB (largest worker)": workers,
     }))
+
+
+def _peak_mb(pid) -> float:
+    """Peak resident set of a process's own memory in MB (``VmHWM``).
+
+    Not ``ru_maxrss``: Linux carries a process's high-water mark over
+    ``exec``, so a fresh process started by a large one would report the
+    parent's resident set at the fork.
+    """
+    with open(f"/proc/{pid}/status") as status:
+        for line in status:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def _child_pids() -> list[str]:
+    """The running children of this process (the fit's workers among them)."""
+    pids = []
+    for task in os.listdir("/proc/self/task"):
+        with open(f"/proc/self/task/{task}/children") as children:
+            pids += children.read().split()
+    return pids
 
 
 def fit_scaling(frame_counts, model_frames, timeout):
@@ -196,7 +220,8 @@ numba and BLAS one thread; 2 cores: `n_jobs=2` (chunks of 512 frames in two proc
 
 Frames drawn at random from every walking trial of the 12 people (without {MISLABELED_TRIAL}); `groups` =
 the person; `n_jobs=2`; one process per fit (the numba compilation cache is warm). Peak memory: resident
-set of the fitting process and of its largest worker.
+set of the fitting process and of its largest worker, each its own (`VmHWM`; until 2026-12-18 `ru_maxrss`,
+which also counted the resident set of the process that started each one: the workers' numbers were too high).
 
 {markdown_table(by_frames, digits=1)}
 

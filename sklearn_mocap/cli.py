@@ -16,7 +16,11 @@ more with forward checking, on by default in a model ``train`` saves:
 saved before it was the default. On the raw clouds of people not trained on
 it takes the recall from 83 to 88 % (``benchmarks/results/peers.md``); with a
 model trained on one walk of 5 people from 66 to 85 %, none wrong
-(``benchmarks/results/completion.md``).
+(``benchmarks/results/completion.md``). ``--completion-mode`` (``label``,
+``evaluate``) sets how the pass meets the ensemble's labels (see
+``completion_mode`` of :class:`~sklearn_mocap.MarkerLabeler`): ``merge``, a
+model's default from ``train`` now, or ``fixed``, what a model saved before
+does unless told.
 
 Errors (a missing or unreadable file, a model and a file with other markers)
 print one line and exit with status 1; files are written atomically, so a
@@ -41,6 +45,11 @@ _FORWARD_FALLBACK_HELP = (
     "(PartialSolver(forward_fallback=...)): more labels on raw clouds, at some speed; on by default for a "
     "model trained now; for label and evaluate it sets the saved model's pass without refitting "
     "(default: as saved)"
+)
+_COMPLETION_MODE_HELP = (
+    "how the completion pass meets the ensemble's labels (MarkerLabeler(completion_mode=...)): merge = it "
+    "labels every frame on its own and contradicting labels are left unlabeled (the default of a model "
+    "trained now), fixed = it keeps the ensemble's labels and labels around them (default: as saved)"
 )
 
 
@@ -77,8 +86,12 @@ def _people(paths, group_by):
     return people
 
 
-def _load_labeler(path, forward_fallback=None):
-    """The fitted labeler saved at ``path``; ``forward_fallback`` (unless ``None``) sets its completion pass's fallback."""
+def _load_labeler(path, forward_fallback=None, completion_mode=None):
+    """The fitted labeler saved at ``path``, with its labeling-time settings changed where they are not ``None``.
+
+    ``forward_fallback`` sets its completion pass's fallback,
+    ``completion_mode`` the labeler's ``completion_mode``.
+    """
     import joblib
 
     from .labeler import MarkerLabeler
@@ -97,6 +110,8 @@ def _load_labeler(path, forward_fallback=None):
     if forward_fallback is not None and labeler.completion_ is not None:
         # A labeling-time setting of the completion solver: nothing of the fit changes.
         labeler.completion_.set_params(forward_fallback=forward_fallback)
+    if completion_mode is not None:
+        labeler.set_params(completion_mode=completion_mode)
     return labeler
 
 
@@ -161,7 +176,7 @@ def _label(args) -> int:
     from .frames import frames_to_markers
     from .io import write_c3d, write_table, write_trc
 
-    labeler = _load_labeler(args.model, args.forward_fallback)
+    labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode)
     model = labeler.model_
     out = Path(args.output)
     suffix = out.suffix.lower()
@@ -193,7 +208,7 @@ def _evaluate(args) -> int:
     from .frames import frames_to_markers
     from .simulation import simulate_frames
 
-    labeler = _load_labeler(args.model, args.forward_fallback)
+    labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode)
     model = labeler.model_
     frames, truth = [], []
     for path in args.trials:
@@ -300,6 +315,7 @@ def build_parser() -> argparse.ArgumentParser:
     label.add_argument("input", help="capture to label (C3D, TRC, CSV or TSV); its labels are discarded")
     label.add_argument("-o", "--output", required=True, help="labeled file: .c3d, .trc, .csv or .tsv")
     label.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
+    label.add_argument("--completion-mode", choices=["merge", "fixed"], help=_COMPLETION_MODE_HELP)
     label.set_defaults(run=_label)
 
     evaluate = sub.add_parser("evaluate", help="per-marker FA / FO / recall on labeled trials")
@@ -310,6 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--ghosts", type=int, default=0, help="stray points added per frame (default 0)")
     evaluate.add_argument("--seed", type=int, default=0, help="random seed of the simulation (default 0)")
     evaluate.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
+    evaluate.add_argument("--completion-mode", choices=["merge", "fixed"], help=_COMPLETION_MODE_HELP)
     evaluate.set_defaults(run=_evaluate)
 
     demo = sub.add_parser("demo", help="fit on synthetic people, label held-out ones, print the table")

@@ -218,10 +218,11 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         gait-mcgill (the peers' frames of ``benchmarks/bench_peers.py``:
         people not trained on, 4 folds, 300 frames with 4 occlusions and 800
         raw clouds per fold), ``'fixed'`` -> ``'merge'``: 4 occlusions,
-        wrong labels 0.345 -> 0.110 % at recall 89.69 -> 89.77 % (most of
-        the wrong labels were the completion's, built around a wrong label
-        of the ensemble), about 15 % slower (the search has no labels to
-        start from); raw clouds 0.789 -> 0.786 %, 87.92 -> 87.96 %.
+        wrong labels 0.345 -> 0.110 % at recall 89.69 -> 89.77 % (the fixed
+        pass kept the ensemble's wrong labels and placed other markers
+        around them; merged, the full search contradicts most of them), about
+        15 % slower (the search has no labels to start from); raw clouds
+        0.789 -> 0.786 %, 87.92 -> 87.96 %.
         Only labeling reads it: it can be changed on a fitted labeler
         (``completion_hit_rates_`` stay as measured with the mode of the
         fit). Labelers saved before it existed load with ``'fixed'``.
@@ -271,8 +272,9 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         the second search's own budget of 20,000 nodes (the first's is
         200,000), with ``completion_mode='merge'``: recall 87.96 -> 87.73 %,
         wrong labels 0.786 -> 0.503 % (all of the change in fold 0, mostly
-        the probable mislabel HC040A14's frames), raw clouds about a third
-        faster on one core.
+        the probable mislabel HC040A14's frames), raw clouds faster (a third
+        over the 4 folds; fold 0's people on one core, ``speed.md``: 34 ->
+        65 frames/s).
     clutter_negatives : bool, default=True
         When the training frames hold points that are no marker of the
         model (label ``-1``: the lab's other marker sets, fragments), the

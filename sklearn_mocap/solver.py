@@ -634,8 +634,9 @@ class PartialSolver(BaseEstimator):
         With small training sets it is what labels the raw clouds at all
         (``benchmarks/results/completion.md``, the labeler trained on one
         walk: 5 people, recall 66 -> 85 %, no wrong label; 3 people, 1 ->
-        36 %, with 14 % of the labels wrong). Hard-negative mining never
-        uses it.
+        30 %, with 16 % of the labels wrong, at the labeler's
+        ``forward_node_budget`` of 20,000: 36 % and 14 % at 200,000).
+        Hard-negative mining never uses it.
     forward_node_budget : int or None, default=None
         Assignments the forward-checking search tries per frame
         (``forward_fallback``) before giving the frame up; ``None``:
@@ -646,7 +647,7 @@ class PartialSolver(BaseEstimator):
         246 of the 312 frames it gets instead of 306: recall 87.96 ->
         87.73 %, wrong labels 0.786 -> 0.503 % (the change all in fold 0,
         whose people include the probable mislabel HC040A14), a third
-        faster.
+        faster (fold 0's people: 34 -> 65 frames/s on one core).
     tie_break_margin : float or None, default=None
         How :meth:`complete` answers a frame whose best labelings all label
         the same markers but disagree on which point is which (in a real

@@ -137,6 +137,27 @@ def test_forward_fallback_labels_more_of_a_new_persons_raw_clouds(trained, capsy
 
 
 @pytest.mark.real_data
+def test_completion_mode_is_set_on_the_saved_model(trained, capsys):
+    # train saves completion_mode='merge'; label and evaluate keep it unless --completion-mode says otherwise.
+    import joblib
+
+    from sklearn_mocap.cli import _load_labeler
+
+    model, root = trained
+    assert joblib.load(model).completion_mode == "merge"
+    assert _load_labeler(model).completion_mode == "merge"
+    assert _load_labeler(model, completion_mode="fixed").completion_mode == "fixed"
+    rates = {}
+    for extra in ([], ["--completion-mode", "merge"], ["--completion-mode", "fixed"]):
+        assert main(["evaluate", str(model), str(_trial(root, "HC033A")), "--occlusions", "4", *extra]) == 0
+        rates[tuple(extra)] = _printed_rates(capsys.readouterr().out)
+    assert rates[("--completion-mode", "merge")] == rates[()]
+    with pytest.raises(SystemExit):
+        main(["evaluate", str(model), str(_trial(root, "HC033A")), "--completion-mode", "nope"])
+    assert "invalid choice" in capsys.readouterr().err
+
+
+@pytest.mark.real_data
 def test_errors_print_one_line_and_write_nothing(trained, tmp_path, capsys):
     model, root = trained
     trial = str(_trial(root, "HC033A"))
