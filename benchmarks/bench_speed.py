@@ -134,8 +134,11 @@ def _child_pids() -> list[str]:
     """The running children of this process (the fit's workers among them)."""
     pids = []
     for task in os.listdir("/proc/self/task"):
-        with open(f"/proc/self/task/{task}/children") as children:
-            pids += children.read().split()
+        try:
+            with open(f"/proc/self/task/{task}/children") as children:
+                pids += children.read().split()
+        except FileNotFoundError:  # the thread has ended since the listing
+            pass
     return pids
 
 

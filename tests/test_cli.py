@@ -138,7 +138,8 @@ def test_forward_fallback_labels_more_of_a_new_persons_raw_clouds(trained, capsy
 
 @pytest.mark.real_data
 def test_completion_mode_is_set_on_the_saved_model(trained, capsys):
-    # train saves completion_mode='merge'; label and evaluate keep it unless --completion-mode says otherwise.
+    # train saves completion_mode='merge'; label and evaluate keep it unless --completion-mode says
+    # otherwise, and both modes run on a real trial.
     import joblib
 
     from sklearn_mocap.cli import _load_labeler

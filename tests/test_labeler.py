@@ -14,9 +14,9 @@ from sklearn.model_selection import GridSearchCV, GroupKFold, cross_val_score, c
 from sklearn.pipeline import make_pipeline
 
 from sklearn_mocap import MarkerLabeler
-from sklearn_mocap.labeler import _complete
 from sklearn_mocap.datasets import make_synthetic_gait
 from sklearn_mocap.ensemble import GreedyBottomUp
+from sklearn_mocap.labeler import _complete
 from sklearn_mocap.metrics import false_assignment_rate, get_scorer, present_recall
 from sklearn_mocap.simulation import simulate_frames
 from sklearn_mocap.solver import PartialSolver
