@@ -31,6 +31,7 @@ from .frames import check_frames, check_labels, frames_to_csr, frames_to_markers
 from .markers import MarkerModel, get_marker_model
 from .metrics import labeling_score
 from .solver import PartialSolver
+from .utils._persistence import ParametersAddedLaterMixin
 from .verifier import GeometricAdaBoostVerifier
 
 __all__ = ["MarkerLabeler"]
@@ -102,13 +103,9 @@ def _complete(completion, frames, given, mode):
     points, offsets = frames_to_csr(frames, check=False)
     n = completion.subset_.size
     flat_given = np.concatenate(given) if given else np.empty(0, dtype=np.int64)
-    if mode == "merge":
-        alone = completion._complete_csr(
-            points, offsets, np.ones(len(points), dtype=np.bool_), np.full((len(frames), n), -1), max_occluded=n
-        )
-        flat = _merge(offsets, flat_given, completion._point_labels(alone.labels, offsets), completion.model_.n_markers)
-        return [flat[offsets[i] : offsets[i + 1]] for i in range(len(frames))]
-    mask, local = completion._fixed_state(flat_given, offsets)
+    # "merge" searches from no label (so nothing is fixed, and no frame is rejected for its fixed labels).
+    start = flat_given if mode == "fixed" else np.full(len(points), -1, dtype=np.int64)
+    mask, local = completion._fixed_state(start, offsets)
     result = completion._complete_csr(points, offsets, mask, local, max_occluded=n)
     labels = result.labels
     redo = np.flatnonzero(result.fixed_rejected)
@@ -123,6 +120,8 @@ def _complete(completion, frames, given, mode):
         labels = labels.copy()
         labels[redo] = again.labels
     flat = completion._point_labels(labels, offsets)
+    if mode == "merge":
+        flat = _merge(offsets, flat_given, flat, completion.model_.n_markers)
     return [flat[offsets[i] : offsets[i + 1]] for i in range(len(frames))]
 
 
@@ -163,7 +162,7 @@ def _label_chunk(ensemble, completion, frames, mode):
     return labels, n_agree, best, source
 
 
-class MarkerLabeler(TransformerMixin, BaseEstimator):
+class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     """Label the points of motion-capture frames with the markers of a model.
 
     ``fit`` learns from labeled frames (points and the marker of each
@@ -330,6 +329,8 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
     >>> table.shape, labeler.get_feature_names_out()[:3].tolist()
     ((2, 45), ['LASI_x', 'LASI_y', 'LASI_z'])
     """
+
+    _parameters_added_later = _PARAMETERS_ADDED_LATER
 
     _parameter_constraints: dict = {
         "markers": [str, list, tuple, MarkerModel],
@@ -590,12 +591,6 @@ class MarkerLabeler(TransformerMixin, BaseEstimator):
         frames, mask = check_frames(X, return_mask=True)
         truth = check_labels(y, frames, self.model_.n_markers, marker_names=self.model_.names, mask=mask)
         return labeling_score(truth, self.predict(frames))
-
-    def __setstate__(self, state):
-        # A labeler saved before a parameter existed loads with what it did then.
-        for name, default in _PARAMETERS_ADDED_LATER.items():
-            state.setdefault(name, default)
-        super().__setstate__(state)
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

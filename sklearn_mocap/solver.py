@@ -33,6 +33,7 @@ from .frames import check_frames, check_labels, check_marker_arrays, frames_to_c
 from .markers import MarkerModel, get_marker_model
 from .simulation import _marker_centroids, simulate_frames
 from .utils import numba_threads
+from .utils._persistence import ParametersAddedLaterMixin
 from .verifier import GeometricAdaBoostVerifier, make_verifier_table
 
 __all__ = [
@@ -580,7 +581,7 @@ _PARAMETERS_ADDED_LATER = {
 }
 
 
-class PartialSolver(BaseEstimator):
+class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
     """Tree-search solver over a subset of the model's markers, with its own verifier.
 
     Parameters
@@ -740,6 +741,8 @@ class PartialSolver(BaseEstimator):
     [7, 7, 7, 7, 7]
     """
 
+    _parameters_added_later = _PARAMETERS_ADDED_LATER
+
     _parameter_constraints: dict = {
         "verifier": [None, HasMethods(["fit", "predict"])],
         "markers": [str, list, tuple, MarkerModel],
@@ -803,12 +806,6 @@ class PartialSolver(BaseEstimator):
         self.max_occluded = max_occluded
         self.random_state = random_state
         self.n_jobs = n_jobs
-
-    def __setstate__(self, state):
-        # A solver saved before a parameter existed loads with its default (which is what it did then).
-        for name, default in _PARAMETERS_ADDED_LATER.items():
-            state.setdefault(name, default)
-        super().__setstate__(state)
 
     @_fit_context(prefer_skip_nested_validation=False)
     def fit(self, X, y=None, groups=None, clutter=None):
