@@ -200,7 +200,8 @@ A node is a point given to a marker. Budget: 200,000 nodes per frame.
 Trained by `sklearn-mocap train` on one straight walk of the first 3 or 5 of {' '.join(SMALL_PEOPLE)};
 the completion pass's search on the raw clouds of {NEW_PERSON}'s walk (every point of the capture, labels
 discarded), {start}; the fallback with the labeler's own budget ({_COMPLETION_FORWARD_BUDGET:,}
-nodes). Wrong labels: share of the labels given; recall: share of the model markers present
+nodes). "Fixed order alone" is the kernel's search; "with the forward fallback" is the solver's, as labeling runs it
+(also its tie break and its relaxed search). Wrong labels: share of the labels given; recall: share of the model markers present
 labeled correctly. A frame over budget keeps the labels it started from.
 
 {markdown_table(small, digits=2)}

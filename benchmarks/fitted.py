@@ -34,8 +34,9 @@ DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn
 #: (3: the default completion solver's tie-break; older labelers load without it;
 #: 4: its scale augmentation; 5: its forward fallback; 6: the labeler's
 #: completion_mode='merge' and the fallback's own node budget, which change
-#: ``completion_hit_rates_``; older labelers load with completion_mode='fixed').
-_FORMAT_VERSION = 6
+#: ``completion_hit_rates_``; older labelers load with completion_mode='fixed';
+#: 7: the completion solver's relaxed search, which changes them too).
+_FORMAT_VERSION = 7
 
 
 def training_clutter(data, index):

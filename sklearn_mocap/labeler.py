@@ -69,6 +69,9 @@ _COMPLETION_FORWARD_FALLBACK = True
 #: raw clouds it finishes 246 of the 312 frames it gets within 20,000 nodes
 #: (65 of the other 66 are fold 0's, where the probable mislabel is); those cost most.
 _COMPLETION_FORWARD_BUDGET = 20_000
+#: Its relaxed search (``PartialSolver.relaxed_margin``): intervals widened by 3 % of their
+#: width on each side; most true labelings of new people that fail a check fail it by less.
+_COMPLETION_RELAXED_MARGIN = 0.03
 #: MarkerLabeler parameters newer than its first saved models, with the behaviour those had.
 _PARAMETERS_ADDED_LATER = {"completion_mode": "fixed"}
 
@@ -86,7 +89,7 @@ def _default_completion_solver(n_markers, n_occlusions, **params):
         verifier=verifier, max_occluded=n_markers, n_occlusions=n_occlusions,
         max_solutions=_COMPLETION_SOLUTIONS, tie_break_margin=_COMPLETION_TIE_BREAK,
         scale_augmentation=_COMPLETION_SCALES, forward_fallback=_COMPLETION_FORWARD_FALLBACK,
-        forward_node_budget=_COMPLETION_FORWARD_BUDGET,
+        forward_node_budget=_COMPLETION_FORWARD_BUDGET, relaxed_margin=_COMPLETION_RELAXED_MARGIN,
     )
     return PartialSolver(**{**defaults, **params})
 
@@ -180,8 +183,10 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     every best labeling the verifier accepts gives it that point; where the
     best labelings label the same markers with different points (a marker
     of another set next to a model marker), the one that fits the
-    verifier's intervals best, by a margin, decides. Its labels and the
-    ensemble's are merged by the labeling matrix's rules (see
+    verifier's intervals best, by a margin, decides; markers it leaves
+    unlabeled are searched once more with every interval a little wider (a
+    new person's true labeling often fails a check by a hair). Its labels
+    and the ensemble's are merged by the labeling matrix's rules (see
     ``completion_mode``).
 
     Parameters
@@ -236,7 +241,8 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         Template of the completion solver, fitted on the full model.
         ``None``: ``PartialSolver(max_occluded=n_markers, max_solutions=64,
         tie_break_margin=1.0, scale_augmentation=(0.95, 1.05),
-        forward_fallback=True, forward_node_budget=20_000)`` with
+        forward_fallback=True, forward_node_budget=20_000,
+        relaxed_margin=0.03)`` with
         ``n_occlusions`` as above and the
         verifier ``GeometricAdaBoostVerifier(feature_kinds='all',
         tolerance=0.5, target_false_acceptance=1e-4, max_features=1200)``.
@@ -273,7 +279,14 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         wrong labels 0.786 -> 0.503 % (all of the change in fold 0, mostly
         the probable mislabel HC040A14's frames), raw clouds faster (a third
         over the 4 folds; fold 0's people on one core, ``speed.md``: 34 ->
-        65 frames/s).
+        65 frames/s). The relaxed search (``relaxed_margin=0.03``, see
+        :class:`~sklearn_mocap.solver.PartialSolver`): a new person's true
+        labeling that fails a check by a hair had the markers of that check
+        left unlabeled; searched again with every interval 3 % wider, raw
+        clouds recall 87.73 -> 91.33 %, wrong labels 0.50 -> 0.59 % (without
+        HC040A14's frames 90.34 -> 94.05 %, 0.13 -> 0.16 %), 4 occlusions
+        89.77 -> 91.92 %, 0.110 -> 0.115 %; the paper's Table 3 frames FO
+        22.75 -> 19.01 %, FA 0.20 -> 0.25 % (``benchmarks/results/paper.md``).
     clutter_negatives : bool, default=True
         When the training frames hold points that are no marker of the
         model (label ``-1``: the lab's other marker sets, fragments), the

@@ -197,6 +197,13 @@ def _windowable(kind, markers, new):
     return kind == SIMILARITY_RATIO and int((markers == new).sum()) == 1
 
 
+def _sub_csr(offsets, frames):
+    """Rows of the points of ``frames`` (indices into CSR ``offsets``) and the offsets of those frames alone."""
+    sizes = np.diff(offsets)[frames]
+    take = np.repeat(offsets[frames] - np.r_[0, np.cumsum(sizes)[:-1]], sizes) + np.arange(sizes.sum())
+    return take, np.r_[0, np.cumsum(sizes)].astype(np.int64)
+
+
 def _frame_sample(points, offsets, n_frames):
     """Up to ``n_frames`` frames of a CSR batch, evenly spread over it (mining frames come sorted by person)."""
     total = len(offsets) - 1
@@ -436,6 +443,10 @@ class CompletionResult:
         Frames whose ``labels`` are the best-fitting of their best
         labelings rather than what they all agree on (see
         ``tie_break_margin`` of :class:`PartialSolver`).
+    relaxed : ndarray of shape (n_frames,), bool
+        Frames whose ``labels`` the relaxed search extended (see
+        ``relaxed_margin`` of :class:`PartialSolver`); ``best``,
+        ``n_best`` and ``solutions`` are the first search's.
     """
 
     labels: np.ndarray
@@ -446,6 +457,7 @@ class CompletionResult:
     budget_exceeded: np.ndarray
     fixed_rejected: np.ndarray
     tie_broken: np.ndarray
+    relaxed: np.ndarray
 
 
 #: Wrong labelings kept per frame and mining round.
@@ -578,6 +590,7 @@ def _check_subset(subset, model: MarkerModel) -> np.ndarray:
 #: Parameters of PartialSolver newer than its first saved models, with the behaviour those had.
 _PARAMETERS_ADDED_LATER = {
     "forward_fallback": False, "forward_node_budget": None, "tie_break_margin": None, "scale_augmentation": None,
+    "relaxed_margin": None,
 }
 
 
@@ -634,9 +647,9 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         (one core, fold 0's people: 72 -> 34 frames/s, ``speed.md``).
         With small training sets it is what labels the raw clouds at all
         (``benchmarks/results/completion.md``, the labeler trained on one
-        walk: 5 people, recall 66 -> 85 %, no wrong label; 3 people, 1 ->
-        30 %, with 16 % of the labels wrong, at the labeler's
-        ``forward_node_budget`` of 20,000: 36 % and 14 % at 200,000).
+        walk: 5 people, recall 66 -> 89 %, no wrong label; 3 people, 1 ->
+        34 %, with 16 % of the labels wrong, at the labeler's
+        ``forward_node_budget`` of 20,000 and with its relaxed search).
         Hard-negative mining never uses it.
     forward_node_budget : int or None, default=None
         Assignments the forward-checking search tries per frame
@@ -662,6 +675,26 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         margin, gives the frame's labels. Best labelings that label
         different markers (one declares a marker occluded that another
         labels) are never decided this way.
+    relaxed_margin : float > 0 or None, default=None
+        A second chance for the markers :meth:`complete` leaves unlabeled.
+        A new person's true labeling often fails one check by a hair (on
+        gait-mcgill, fitted on 9 people: a third of the complete frames of
+        the other 3, most of them by one check, by under a tenth of its
+        interval's width), and the search then drops a marker of that check
+        or several. With a number, every frame left with markers and
+        points unassigned is searched again from its labels (kept fixed),
+        every interval widened on both sides by ``relaxed_margin`` times its
+        width, and the markers this second search places are added (same
+        rules: the largest labelings, what they agree on, the tie break). It
+        never changes or removes a label, and it searches only what the
+        first search left open, so it costs little. ``None``: one search.
+        The labeler's default completion solver sets ``0.03``; measured
+        there (the peers' frames of ``benchmarks/results/peers.md``: people
+        not trained on, 4 folds), 4 occlusions recall 89.77 -> 91.92 %,
+        wrong labels 0.110 -> 0.115 %; raw clouds 87.73 -> 91.33 %, 0.503 ->
+        0.586 % (most added wrong labels in the probable mislabel
+        HC040A14's frames; without them 90.34 -> 94.05 %, 0.13 -> 0.16 %).
+        ``0.05``: 92.49 % / 0.123 % and 92.47 % / 0.782 %.
     scale_augmentation : array-like of float or None, default=None
         People of other sizes to learn from: :meth:`fit` also trains on
         every training frame (and its clutter) scaled about its centroid by
@@ -754,6 +787,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         "forward_fallback": ["boolean"],
         "forward_node_budget": [None, Interval(numbers.Integral, 1, None, closed="left")],
         "tie_break_margin": [None, Interval(numbers.Real, 0, None, closed="left")],
+        "relaxed_margin": [None, Interval(numbers.Real, 0, None, closed="neither")],
         "scale_augmentation": [None, "array-like"],
         "n_negatives": [Interval(numbers.Integral, 1, None, closed="left")],
         "n_mining_rounds": [Interval(numbers.Integral, 0, None, closed="left")],
@@ -777,6 +811,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         forward_fallback=False,
         forward_node_budget=None,
         tie_break_margin=None,
+        relaxed_margin=None,
         scale_augmentation=None,
         n_negatives=4,
         n_mining_rounds=3,
@@ -797,6 +832,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         self.forward_fallback = forward_fallback
         self.forward_node_budget = forward_node_budget
         self.tie_break_margin = tie_break_margin
+        self.relaxed_margin = relaxed_margin
         self.scale_augmentation = scale_augmentation
         self.n_negatives = n_negatives
         self.n_mining_rounds = n_mining_rounds
@@ -920,7 +956,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
             result = self._complete_csr(
                 points, offsets, mask, no_fixed, max_solutions=_MINED_PER_FRAME,
                 node_budget=min(int(self.node_budget), _MINING_NODE_BUDGET), forward_fallback=False,
-                tie_break=False,
+                tie_break=False, relax=False,
             )
             stored = np.arange(_MINED_PER_FRAME)[None, :] < np.minimum(result.n_best, _MINED_PER_FRAME)[:, None]
             assigned = (result.solutions >= 0) & stored[..., None]
@@ -1024,15 +1060,16 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         return SearchResult(n_sol, sol, scores, nodes, status == SEARCH_BUDGET_EXCEEDED)
 
     def _complete_csr(self, points, offsets, mask, fixed, max_solutions=None, node_budget=None, max_occluded=None,
-                      forward_fallback=None, tie_break=True):
+                      forward_fallback=None, tie_break=True, relax=True):
         """The occlusion-tolerant search over CSR frames.
 
         With ``forward_fallback`` (default: the parameter), frames that the
         fixed-order search gives up at the node budget are searched again
         with forward checking; their ``nodes`` add up both searches. With
         ``tie_break`` and a ``tie_break_margin``, ties among best labelings
-        of the same markers are decided by fit (hard-negative mining reads
-        the solutions only and passes ``False``).
+        of the same markers are decided by fit; with ``relax`` and a
+        ``relaxed_margin``, the relaxed search extends the labels (hard-negative
+        mining reads the solutions only and passes ``False`` for both).
         """
         if forward_fallback is None:
             forward_fallback = self.forward_fallback
@@ -1061,10 +1098,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
             )
             redo = np.flatnonzero(status == SEARCH_BUDGET_EXCEEDED) if forward_fallback else np.empty(0, dtype=int)
             if redo.size:
-                sizes = np.diff(offsets)[redo]
-                starts = offsets[redo]
-                take = np.repeat(starts - np.r_[0, np.cumsum(sizes)[:-1]], sizes) + np.arange(sizes.sum())
-                sub_offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+                take, sub_offsets = _sub_csr(offsets, redo)
                 again = complete_batch_forward(
                     np.ascontiguousarray(points[take]), sub_offsets, np.ascontiguousarray(mask[take]), fixed[redo],
                     *search, forward_budget, n_solutions,
@@ -1072,17 +1106,62 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
                 labels[redo], best[redo], n_best[redo], solutions[redo] = again[:4]
                 nodes[redo] += again[4]
                 status[redo] = again[5]
-            if margin is None:
-                tie_broken = np.zeros(len(labels), dtype=np.bool_)
-            else:
-                labels, tie_broken = tie_break_batch(
-                    points, offsets, labels, n_best, solutions, status == SEARCH_DONE, v.feature_kinds_,
-                    v.feature_markers_, v.feature_lower_, v.feature_upper_, v.vertical_axis_, float(margin),
+            labels, tie_broken = self._tie_break(points, offsets, labels, n_best, solutions, status == SEARCH_DONE,
+                                                 v.feature_lower_, v.feature_upper_, margin)
+            relaxed = np.zeros(len(labels), dtype=np.bool_)
+            if relax and self.relaxed_margin is not None:
+                labels, relaxed = self._extend_relaxed(
+                    points, offsets, mask, labels, status == SEARCH_DONE, search, budget, n_solutions, margin
                 )
         return CompletionResult(
             labels, best, n_best, solutions, nodes, status == SEARCH_BUDGET_EXCEEDED, status == SEARCH_FIXED_REJECTED,
-            tie_broken,
+            tie_broken, relaxed,
         )
+
+    def _tie_break(self, points, offsets, labels, n_best, solutions, done, lower, upper, margin):
+        """``tie_break_batch`` over the verifier's checks with intervals ``lower``, ``upper`` (no tie break without ``margin``)."""
+        if margin is None:
+            return labels, np.zeros(len(labels), dtype=np.bool_)
+        v = self.verifier_
+        return tie_break_batch(
+            points, offsets, labels, n_best, solutions, done, v.feature_kinds_, v.feature_markers_, lower, upper,
+            v.vertical_axis_, float(margin),
+        )
+
+    def _extend_relaxed(self, points, offsets, mask, labels, done, search, budget, n_solutions, tie_margin):
+        """The relaxed search: frames left with markers and points unassigned, searched again from their labels.
+
+        The labels found so far stay fixed, every interval is widened on both
+        sides by ``relaxed_margin`` times its width, and what this search
+        adds joins them (a frame it gives up keeps its labels). Returns the
+        labels and which frames it extended.
+        """
+        n_frames, n = labels.shape
+        point_frame = np.repeat(np.arange(n_frames), np.diff(offsets))
+        free = mask.copy()
+        frame, marker = np.nonzero(labels >= 0)
+        free[offsets[frame] + labels[frame, marker]] = False
+        short = done & ((labels >= 0).sum(axis=1) < n) & (np.bincount(point_frame[free], minlength=n_frames) > 0)
+        redo = np.flatnonzero(short)
+        relaxed = np.zeros(n_frames, dtype=np.bool_)
+        if not redo.size:
+            return labels, relaxed
+        lower, upper = self.verifier_.feature_lower_, self.verifier_.feature_upper_
+        width = np.where(np.isfinite(upper - lower), upper - lower, 0.0)
+        lower, upper = lower - self.relaxed_margin * width, upper + self.relaxed_margin * width
+        take, sub_offsets = _sub_csr(offsets, redo)
+        sub_points = np.ascontiguousarray(points[take])
+        wide = search[:4] + (lower, upper) + search[6:]
+        found, _, n_best, solutions, _, status = complete_batch(
+            sub_points, sub_offsets, np.ascontiguousarray(free[take]), labels[redo], *wide, budget, n_solutions
+        )
+        found, _ = self._tie_break(sub_points, sub_offsets, found, n_best, solutions, status == SEARCH_DONE,
+                                   lower, upper, tie_margin)
+        keep = status == SEARCH_DONE
+        relaxed[redo] = keep & ((found >= 0).sum(axis=1) > (labels[redo] >= 0).sum(axis=1))
+        labels = labels.copy()
+        labels[redo[keep]] = found[keep]
+        return labels, relaxed
 
     def _point_labels(self, labels, offsets):
         """Flat per-point full-model labels from per-frame marker -> point rows (``-1`` for none)."""
@@ -1118,7 +1197,9 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         them give it the same point (the labeling matrix's rule within one
         search), or, with ``tie_break_margin``, by the best-fitting of them
         where they label the same markers. ``fixed`` labels are kept: their markers keep their points
-        and no other marker takes those points.
+        and no other marker takes those points. With ``relaxed_margin``,
+        the markers and points left open are searched once more with wider
+        intervals, and what that search places is added.
 
         Parameters
         ----------

@@ -371,16 +371,55 @@ def test_a_point_of_another_marker_set_next_to_a_marker_is_decided_by_fit(solver
     assert not result.tie_broken[result.n_best > 2].any() and result.tie_broken.any()
 
 
+def test_a_true_labeling_just_outside_an_interval_is_found_by_the_relaxed_search(solver, held_out):
+    """``relaxed_margin``: a check that rejects the truth by a hair leaves markers unlabeled; the relaxed search adds them."""
+    import copy
+
+    from sklearn_mocap._kernels.geometry import DISTANCE, evaluate_features
+    from sklearn_mocap.frames import frames_to_markers
+
+    frames, truth = held_out
+    narrow = copy.deepcopy(solver)
+    v = narrow.verifier_
+    arrays, _ = frames_to_markers(frames, truth, 15)
+    values = evaluate_features(arrays, v.feature_kinds_, v.feature_markers_, v.vertical_axis_)
+    # A distance check that the upper half of these frames now fails, by less than `need` of its width.
+    median, top = np.median(values, axis=0), values.max(axis=0)
+    need = (top - median) / (median - v.feature_lower_)
+    f = np.flatnonzero(v.feature_kinds_ == DISTANCE)[np.argmin(need[v.feature_kinds_ == DISTANCE])]
+    v.feature_upper_ = v.feature_upper_.copy()
+    v.feature_upper_[f] = median[f]
+    failing = values[:, f] > median[f]
+    assert failing.sum() >= 10
+
+    plain = narrow.complete(frames, max_occluded=15)
+    relaxed = copy.deepcopy(narrow).set_params(relaxed_margin=1.01 * need[f]).complete(frames, max_occluded=15)
+    assert not _exactly_right(plain, truth)[failing].any()  # a marker of the check is left unlabeled
+    assert _exactly_right(relaxed, truth)[failing].mean() > 0.9
+    for first, second, t in zip(plain, relaxed, truth):
+        labeled = first >= 0
+        np.testing.assert_array_equal(second[labeled], first[labeled])  # the first search's labels stand
+        assert (second[~labeled & (second >= 0)] == t[~labeled & (second >= 0)]).all()
+    # Frames the first search labeled in full are not searched again.
+    points, offsets = frames_to_csr(frames, check=False)
+    result = copy.deepcopy(narrow).set_params(relaxed_margin=1.01 * need[f])._complete_csr(
+        points, offsets, np.ones(len(points), dtype=np.bool_), np.full((len(frames), 15), -1, dtype=np.int64),
+        max_occluded=15,
+    )
+    assert result.relaxed[failing].mean() > 0.9 and not result.relaxed[_exactly_right(plain, truth)].any()
+
+
 def test_a_solver_saved_before_its_newer_parameters_loads_with_their_old_behaviour(solver, held_out):
     frames, _ = held_out
     state = solver.__getstate__()
-    for name in ("forward_fallback", "forward_node_budget", "tie_break_margin", "scale_augmentation"):
+    for name in ("forward_fallback", "forward_node_budget", "tie_break_margin", "scale_augmentation", "relaxed_margin"):
         del state[name]
     old = PartialSolver.__new__(PartialSolver)
     old.__setstate__(state)
     params = old.get_params()
     assert params["tie_break_margin"] is None and params["forward_fallback"] is False
     assert params["scale_augmentation"] is None and params["forward_node_budget"] is None
+    assert params["relaxed_margin"] is None
     clone(old)
     for got, want in zip(old.complete(frames), solver.complete(frames)):
         np.testing.assert_array_equal(got, want)
