@@ -400,7 +400,7 @@ def test_a_true_labeling_just_outside_an_interval_is_found_by_the_relaxed_search
         labeled = first >= 0
         np.testing.assert_array_equal(second[labeled], first[labeled])  # the first search's labels stand
         assert (second[~labeled & (second >= 0)] == t[~labeled & (second >= 0)]).all()
-    # Frames the first search labeled in full are not searched again.
+    # Frames the first search labeled in full are not extended.
     points, offsets = frames_to_csr(frames, check=False)
     result = copy.deepcopy(narrow).set_params(relaxed_margin=1.01 * need[f])._complete_csr(
         points, offsets, np.ones(len(points), dtype=np.bool_), np.full((len(frames), 15), -1, dtype=np.int64),
