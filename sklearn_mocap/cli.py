@@ -20,7 +20,11 @@ model trained on one walk of 5 people from 66 to 85 %, none wrong
 ``evaluate``) sets how the pass meets the ensemble's labels (see
 ``completion_mode`` of :class:`~sklearn_mocap.MarkerLabeler`): ``merge``, a
 model's default from ``train`` now, or ``fixed``, what a model saved before
-does unless told.
+does unless told. ``--no-relaxed-search`` (``label``, ``evaluate``) turns off
+the pass's second search of the markers it leaves open, with every interval
+3 % wider (``relaxed_margin`` of :class:`~sklearn_mocap.solver.PartialSolver`;
+on in a model ``train`` saves): fewer labels, fewer wrong ones.
+``--relaxed-search`` turns it on for a model saved before it existed.
 
 Errors (a missing or unreadable file, a model and a file with other markers)
 print one line and exit with status 1; files are written atomically, so a
@@ -45,6 +49,11 @@ _FORWARD_FALLBACK_HELP = (
     "(PartialSolver(forward_fallback=...)): more labels on raw clouds, at some speed; on by default for a "
     "model trained now; for label and evaluate it sets the saved model's pass without refitting "
     "(default: as saved)"
+)
+_RELAXED_SEARCH_HELP = (
+    "search the markers the completion pass leaves open once more, with every interval 3 %% wider "
+    "(PartialSolver(relaxed_margin=...)): more labels on new people, a few more of them wrong; on in a model "
+    "trained now; sets the saved model's pass without refitting (default: as saved)"
 )
 _COMPLETION_MODE_HELP = (
     "how the completion pass meets the ensemble's labels (MarkerLabeler(completion_mode=...)): merge = it "
@@ -86,15 +95,17 @@ def _people(paths, group_by):
     return people
 
 
-def _load_labeler(path, forward_fallback=None, completion_mode=None):
+def _load_labeler(path, forward_fallback=None, completion_mode=None, relaxed_search=None):
     """The fitted labeler saved at ``path``, with its labeling-time settings changed where they are not ``None``.
 
     ``forward_fallback`` sets its completion pass's fallback,
-    ``completion_mode`` the labeler's ``completion_mode``.
+    ``completion_mode`` the labeler's ``completion_mode``,
+    ``relaxed_search`` whether the pass runs its relaxed search (on: the
+    model's own margin, or the labeler's default for a model without one).
     """
     import joblib
 
-    from .labeler import MarkerLabeler
+    from .labeler import _COMPLETION_RELAXED_MARGIN, MarkerLabeler
 
     path = Path(path)
     if not path.is_file():
@@ -105,11 +116,15 @@ def _load_labeler(path, forward_fallback=None, completion_mode=None):
         raise ValueError(f"{path}: not a model saved by 'sklearn-mocap train' ({exc.__class__.__name__})") from None
     if not isinstance(labeler, MarkerLabeler) or not hasattr(labeler, "model_"):
         raise ValueError(f"{path}: not a fitted MarkerLabeler (saved by 'sklearn-mocap train')")
-    if forward_fallback and labeler.completion_ is None:
-        raise ValueError(f"{path}: --forward-fallback needs a model trained with the completion pass")
+    for flag, wanted in (("--forward-fallback", forward_fallback), ("--relaxed-search", relaxed_search)):
+        if wanted and labeler.completion_ is None:
+            raise ValueError(f"{path}: {flag} needs a model trained with the completion pass")
+    # Labeling-time settings of the completion solver: nothing of the fit changes.
     if forward_fallback is not None and labeler.completion_ is not None:
-        # A labeling-time setting of the completion solver: nothing of the fit changes.
         labeler.completion_.set_params(forward_fallback=forward_fallback)
+    if relaxed_search is not None and labeler.completion_ is not None:
+        margin = (labeler.completion_.relaxed_margin or _COMPLETION_RELAXED_MARGIN) if relaxed_search else None
+        labeler.completion_.set_params(relaxed_margin=margin)
     if completion_mode is not None:
         labeler.set_params(completion_mode=completion_mode)
     return labeler
@@ -176,7 +191,7 @@ def _label(args) -> int:
     from .frames import frames_to_markers
     from .io import write_c3d, write_table, write_trc
 
-    labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode)
+    labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode, args.relaxed_search)
     model = labeler.model_
     out = Path(args.output)
     suffix = out.suffix.lower()
@@ -208,7 +223,7 @@ def _evaluate(args) -> int:
     from .frames import frames_to_markers
     from .simulation import simulate_frames
 
-    labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode)
+    labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode, args.relaxed_search)
     model = labeler.model_
     frames, truth = [], []
     for path in args.trials:
@@ -316,6 +331,7 @@ def build_parser() -> argparse.ArgumentParser:
     label.add_argument("-o", "--output", required=True, help="labeled file: .c3d, .trc, .csv or .tsv")
     label.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
     label.add_argument("--completion-mode", choices=["merge", "fixed"], help=_COMPLETION_MODE_HELP)
+    label.add_argument("--relaxed-search", action=argparse.BooleanOptionalAction, help=_RELAXED_SEARCH_HELP)
     label.set_defaults(run=_label)
 
     evaluate = sub.add_parser("evaluate", help="per-marker FA / FO / recall on labeled trials")
@@ -327,6 +343,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed", type=int, default=0, help="random seed of the simulation (default 0)")
     evaluate.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
     evaluate.add_argument("--completion-mode", choices=["merge", "fixed"], help=_COMPLETION_MODE_HELP)
+    evaluate.add_argument("--relaxed-search", action=argparse.BooleanOptionalAction, help=_RELAXED_SEARCH_HELP)
     evaluate.set_defaults(run=_evaluate)
 
     demo = sub.add_parser("demo", help="fit on synthetic people, label held-out ones, print the table")

@@ -117,6 +117,15 @@ def _printed_rates(out):
     return float(found.group(1)), float(found.group(2))
 
 
+def _rates_of_new_person(model, root, capsys, *extras, options=()):
+    """``evaluate``'s FA and recall on HC033A's walk (not trained on), per extra command-line options."""
+    rates = {}
+    for extra in extras:
+        assert main(["evaluate", str(model), str(_trial(root, "HC033A")), *options, *extra]) == 0
+        rates[tuple(extra)] = _printed_rates(capsys.readouterr().out)
+    return rates
+
+
 @pytest.mark.real_data
 def test_forward_fallback_labels_more_of_a_new_persons_raw_clouds(trained, capsys):
     # The frames the completion search gives up on (a third of this walk for a model of five
@@ -126,14 +135,35 @@ def test_forward_fallback_labels_more_of_a_new_persons_raw_clouds(trained, capsy
 
     model, root = trained
     assert joblib.load(model).completion_.forward_fallback  # what train saves by default
-    rates = {}
-    for extra in ([], ["--no-forward-fallback"], ["--forward-fallback"]):
-        assert main(["evaluate", str(model), str(_trial(root, "HC033A")), *extra]) == 0
-        rates[tuple(extra)] = _printed_rates(capsys.readouterr().out)
+    rates = _rates_of_new_person(model, root, capsys, [], ["--no-forward-fallback"], ["--forward-fallback"])
     (fa_on, recall_on), (fa_off, recall_off) = rates[()], rates[("--no-forward-fallback",)]
     assert recall_on > recall_off + 5
     assert fa_on <= fa_off + 0.5
     assert rates[("--forward-fallback",)] == rates[()]
+
+
+@pytest.mark.real_data
+def test_relaxed_search_labels_more_of_a_new_persons_raw_clouds(trained, capsys):
+    # train saves the relaxed search on; --no-relaxed-search turns it off without refitting and
+    # --relaxed-search turns it back on (with the labeler's margin for a model saved without one).
+    import joblib
+
+    from sklearn_mocap.cli import _load_labeler
+    from sklearn_mocap.labeler import _COMPLETION_RELAXED_MARGIN
+
+    model, root = trained
+    assert joblib.load(model).completion_.relaxed_margin == _COMPLETION_RELAXED_MARGIN
+    assert _load_labeler(model, relaxed_search=False).completion_.relaxed_margin is None
+    rates = _rates_of_new_person(model, root, capsys, [], ["--no-relaxed-search"], ["--relaxed-search"])
+    (fa_on, recall_on), (fa_off, recall_off) = rates[()], rates[("--no-relaxed-search",)]
+    assert recall_on > recall_off + 1
+    assert fa_on <= fa_off + 0.5
+    assert rates[("--relaxed-search",)] == rates[()]
+    old = joblib.load(model)
+    old.completion_.set_params(relaxed_margin=None)  # as a model saved before the relaxed search
+    saved = model.parent / "old.joblib"
+    joblib.dump(old, saved)
+    assert _load_labeler(saved, relaxed_search=True).completion_.relaxed_margin == _COMPLETION_RELAXED_MARGIN
 
 
 @pytest.mark.real_data
@@ -148,10 +178,9 @@ def test_completion_mode_is_set_on_the_saved_model(trained, capsys):
     assert joblib.load(model).completion_mode == "merge"
     assert _load_labeler(model).completion_mode == "merge"
     assert _load_labeler(model, completion_mode="fixed").completion_mode == "fixed"
-    rates = {}
-    for extra in ([], ["--completion-mode", "merge"], ["--completion-mode", "fixed"]):
-        assert main(["evaluate", str(model), str(_trial(root, "HC033A")), "--occlusions", "4", *extra]) == 0
-        rates[tuple(extra)] = _printed_rates(capsys.readouterr().out)
+    rates = _rates_of_new_person(
+        model, root, capsys, [], ["--completion-mode", "merge"], ["--completion-mode", "fixed"], options=["--occlusions", "4"]
+    )
     assert rates[("--completion-mode", "merge")] == rates[()]
     with pytest.raises(SystemExit):
         main(["evaluate", str(model), str(_trial(root, "HC033A")), "--completion-mode", "nope"])
