@@ -1138,9 +1138,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         """
         n_frames, n = labels.shape
         point_frame = np.repeat(np.arange(n_frames), np.diff(offsets))
-        free = mask.copy()
-        frame, marker = np.nonzero(labels >= 0)
-        free[offsets[frame] + labels[frame, marker]] = False
+        free = mask & (self._point_labels(labels, offsets) < 0)
         short = done & ((labels >= 0).sum(axis=1) < n) & (np.bincount(point_frame[free], minlength=n_frames) > 0)
         redo = np.flatnonzero(short)
         relaxed = np.zeros(n_frames, dtype=np.bool_)
