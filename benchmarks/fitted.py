@@ -36,7 +36,7 @@ DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn
 #: completion_mode='merge' and the fallback's own node budget, which change
 #: ``completion_hit_rates_``; older labelers load with completion_mode='fixed';
 #: 7: the completion solver's relaxed search, which changes them too).
-_FORMAT_VERSION = 7
+_FORMAT_VERSION = 8
 
 
 def training_clutter(data, index):

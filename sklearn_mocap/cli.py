@@ -22,8 +22,10 @@ model trained on one walk of 5 people from 66 to 85 %, none wrong
 model's default from ``train`` now, or ``fixed``, what a model saved before
 does unless told. ``--no-relaxed-search`` (``label``, ``evaluate``) turns off
 the pass's second search of the markers it leaves open, with every interval
-3 % wider (``relaxed_margin`` of :class:`~sklearn_mocap.solver.PartialSolver`;
-on in a model ``train`` saves): fewer labels, fewer wrong ones.
+3 % wider and one check allowed to miss by a tenth of its width
+(``relaxed_margin``, ``relaxed_outlier_margin`` of
+:class:`~sklearn_mocap.solver.PartialSolver`; on in a model ``train`` saves):
+fewer labels.
 ``--relaxed-search`` turns it on for a model saved before it existed.
 
 Errors (a missing or unreadable file, a model and a file with other markers)
@@ -51,8 +53,9 @@ _FORWARD_FALLBACK_HELP = (
     "(default: as saved)"
 )
 _RELAXED_SEARCH_HELP = (
-    "search the markers the completion pass leaves open once more, with every interval 3 %% wider "
-    "(PartialSolver(relaxed_margin=...)): more labels on new people, a few more of them wrong; on in a model "
+    "search the markers the completion pass leaves open once more, with every interval 3 %% wider and one "
+    "check allowed to miss by a tenth of its width (PartialSolver(relaxed_margin=..., "
+    "relaxed_outlier_margin=...)): more labels on new people; on in a model "
     "trained now; sets the saved model's pass without refitting (default: as saved)"
 )
 _COMPLETION_MODE_HELP = (
@@ -101,11 +104,11 @@ def _load_labeler(path, forward_fallback=None, completion_mode=None, relaxed_sea
     ``forward_fallback`` sets its completion pass's fallback,
     ``completion_mode`` the labeler's ``completion_mode``,
     ``relaxed_search`` whether the pass runs its relaxed search (on: the
-    model's own margin, or the labeler's default for a model without one).
+    model's own margins, or the labeler's defaults for a model without them).
     """
     import joblib
 
-    from .labeler import _COMPLETION_RELAXED_MARGIN, MarkerLabeler
+    from .labeler import _COMPLETION_RELAXED_MARGIN, _COMPLETION_RELAXED_OUTLIER_MARGIN, MarkerLabeler
 
     path = Path(path)
     if not path.is_file():
@@ -123,8 +126,10 @@ def _load_labeler(path, forward_fallback=None, completion_mode=None, relaxed_sea
     if forward_fallback is not None and labeler.completion_ is not None:
         labeler.completion_.set_params(forward_fallback=forward_fallback)
     if relaxed_search is not None and labeler.completion_ is not None:
-        margin = (labeler.completion_.relaxed_margin or _COMPLETION_RELAXED_MARGIN) if relaxed_search else None
-        labeler.completion_.set_params(relaxed_margin=margin)
+        solver = labeler.completion_
+        margin = (solver.relaxed_margin or _COMPLETION_RELAXED_MARGIN) if relaxed_search else None
+        outlier = (solver.relaxed_outlier_margin or _COMPLETION_RELAXED_OUTLIER_MARGIN) if relaxed_search else None
+        solver.set_params(relaxed_margin=margin, relaxed_outlier_margin=outlier)
     if completion_mode is not None:
         labeler.set_params(completion_mode=completion_mode)
     return labeler

@@ -72,6 +72,9 @@ _COMPLETION_FORWARD_BUDGET = 20_000
 #: Its relaxed search (``PartialSolver.relaxed_margin``): intervals widened by 3 % of their
 #: width on each side; most true labelings of new people that fail a check fail it by less.
 _COMPLETION_RELAXED_MARGIN = 0.03
+#: Where one check may miss by more (``PartialSolver.relaxed_outlier_margin``): a tenth of its width;
+#: the true labelings of new people that fail by more than 3 % mostly fail one check, by less.
+_COMPLETION_RELAXED_OUTLIER_MARGIN = 0.10
 #: MarkerLabeler parameters newer than its first saved models, with the behaviour those had.
 _PARAMETERS_ADDED_LATER = {"completion_mode": "fixed"}
 
@@ -90,6 +93,7 @@ def _default_completion_solver(n_markers, n_occlusions, **params):
         max_solutions=_COMPLETION_SOLUTIONS, tie_break_margin=_COMPLETION_TIE_BREAK,
         scale_augmentation=_COMPLETION_SCALES, forward_fallback=_COMPLETION_FORWARD_FALLBACK,
         forward_node_budget=_COMPLETION_FORWARD_BUDGET, relaxed_margin=_COMPLETION_RELAXED_MARGIN,
+        relaxed_outlier_margin=_COMPLETION_RELAXED_OUTLIER_MARGIN,
     )
     return PartialSolver(**{**defaults, **params})
 
@@ -242,7 +246,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         ``None``: ``PartialSolver(max_occluded=n_markers, max_solutions=64,
         tie_break_margin=1.0, scale_augmentation=(0.95, 1.05),
         forward_fallback=True, forward_node_budget=20_000,
-        relaxed_margin=0.03)`` with
+        relaxed_margin=0.03, relaxed_outlier_margin=0.10)`` with
         ``n_occlusions`` as above and the
         verifier ``GeometricAdaBoostVerifier(feature_kinds='all',
         tolerance=0.5, target_false_acceptance=1e-4, max_features=1200)``.
@@ -287,6 +291,14 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         HC040A14's frames 90.34 -> 94.05 %, 0.13 -> 0.16 %), 4 occlusions
         89.77 -> 91.92 %, 0.110 -> 0.115 %; the paper's Table 3 frames FO
         22.75 -> 19.01 %, FA 0.20 -> 0.25 % (``benchmarks/results/paper.md``).
+        The relaxed search's outlier (``relaxed_outlier_margin=0.10``): most
+        of the true labelings it still missed fail a single check, by 4 to
+        10 % of its width (HC031A: one ratio of the right leg's markers in
+        every such frame); with one check of a labeling allowed to miss by
+        a tenth of its width, measured the same way: raw clouds recall
+        91.33 -> 94.37 % (without HC040A14's frames 94.05 -> 96.78 %,
+        wrong labels 0.165 -> 0.118 %), 4 occlusions 91.92 -> 93.06 %,
+        0.115 -> 0.114 %.
     clutter_negatives : bool, default=True
         When the training frames hold points that are no marker of the
         model (label ``-1``: the lab's other marker sets, fragments), the

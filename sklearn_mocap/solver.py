@@ -19,7 +19,7 @@ from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import HasMethods, Interval
 from sklearn.utils.validation import check_is_fitted
 
-from ._kernels.completion import SEARCH_FIXED_REJECTED, complete_batch, tie_break_batch
+from ._kernels.completion import SEARCH_FIXED_REJECTED, complete_batch, complete_batch_with_outliers, tie_break_batch
 from ._kernels.forward import complete_batch_forward
 from ._kernels.geometry import DISTANCE, SIMILARITY_RATIO
 from ._kernels.search import (
@@ -587,10 +587,16 @@ def _check_subset(subset, model: MarkerModel) -> np.ndarray:
     return np.sort(idx)
 
 
+def _widened(lower, upper, margin):
+    """Intervals widened on both sides by ``margin`` times their width (unbounded ones stay as they are)."""
+    width = np.where(np.isfinite(upper - lower), upper - lower, 0.0)
+    return lower - margin * width, upper + margin * width
+
+
 #: Parameters of PartialSolver newer than its first saved models, with the behaviour those had.
 _PARAMETERS_ADDED_LATER = {
     "forward_fallback": False, "forward_node_budget": None, "tie_break_margin": None, "scale_augmentation": None,
-    "relaxed_margin": None,
+    "relaxed_margin": None, "relaxed_outlier_margin": None,
 }
 
 
@@ -695,6 +701,18 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         0.586 % (most added wrong labels in the probable mislabel
         HC040A14's frames; without them 90.34 -> 94.05 %, 0.13 -> 0.16 %).
         ``0.05``: 92.49 % / 0.123 % and 92.47 % / 0.782 %.
+    relaxed_outlier_margin : float > 0 or None, default=None
+        In the relaxed search, one check of a labeling may lie outside its
+        interval by up to ``relaxed_outlier_margin`` times the interval's
+        width (the others within ``relaxed_margin``): a new person whose
+        true labeling misses a single check by more than ``relaxed_margin``
+        (:func:`~sklearn_mocap._kernels.completion.complete_batch_with_outliers`).
+        Only used with ``relaxed_margin``; no effect unless larger than it.
+        ``None``: no check may fail. The labeler's default completion solver
+        sets ``0.10``; measured as above, 4 occlusions recall 91.92 ->
+        93.06 %, wrong labels 0.115 -> 0.114 %; raw clouds 91.33 -> 94.37 %,
+        0.586 -> 0.856 % (all of the added wrong labels in HC040A14's
+        frames; without them 94.05 -> 96.78 %, 0.165 -> 0.118 %).
     scale_augmentation : array-like of float or None, default=None
         People of other sizes to learn from: :meth:`fit` also trains on
         every training frame (and its clutter) scaled about its centroid by
@@ -788,6 +806,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         "forward_node_budget": [None, Interval(numbers.Integral, 1, None, closed="left")],
         "tie_break_margin": [None, Interval(numbers.Real, 0, None, closed="left")],
         "relaxed_margin": [None, Interval(numbers.Real, 0, None, closed="neither")],
+        "relaxed_outlier_margin": [None, Interval(numbers.Real, 0, None, closed="neither")],
         "scale_augmentation": [None, "array-like"],
         "n_negatives": [Interval(numbers.Integral, 1, None, closed="left")],
         "n_mining_rounds": [Interval(numbers.Integral, 0, None, closed="left")],
@@ -812,6 +831,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         forward_node_budget=None,
         tie_break_margin=None,
         relaxed_margin=None,
+        relaxed_outlier_margin=None,
         scale_augmentation=None,
         n_negatives=4,
         n_mining_rounds=3,
@@ -833,6 +853,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         self.forward_node_budget = forward_node_budget
         self.tie_break_margin = tie_break_margin
         self.relaxed_margin = relaxed_margin
+        self.relaxed_outlier_margin = relaxed_outlier_margin
         self.scale_augmentation = scale_augmentation
         self.n_negatives = n_negatives
         self.n_mining_rounds = n_mining_rounds
@@ -1132,9 +1153,11 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         """The relaxed search: frames left with markers and points unassigned, searched again from their labels.
 
         The labels found so far stay fixed, every interval is widened on both
-        sides by ``relaxed_margin`` times its width, and what this search
-        adds joins them (a frame it gives up keeps its labels). Returns the
-        labels and which frames it extended.
+        sides by ``relaxed_margin`` times its width (with
+        ``relaxed_outlier_margin``, one check of a labeling may miss by up to
+        that margin instead), and what this search adds joins them (a frame
+        it gives up keeps its labels). Returns the labels and which frames
+        it extended.
         """
         n_frames, n = labels.shape
         point_frame = np.repeat(np.arange(n_frames), np.diff(offsets))
@@ -1144,14 +1167,19 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         relaxed = np.zeros(n_frames, dtype=np.bool_)
         if not redo.size:
             return labels, relaxed
-        lower, upper = self.verifier_.feature_lower_, self.verifier_.feature_upper_
-        width = np.where(np.isfinite(upper - lower), upper - lower, 0.0)
-        lower, upper = lower - self.relaxed_margin * width, upper + self.relaxed_margin * width
+        v = self.verifier_
+        lower, upper = _widened(v.feature_lower_, v.feature_upper_, self.relaxed_margin)
+        # One search, not one per margin: where an outlier admits more labelings, they tie instead of one guess.
+        outliers = self.relaxed_outlier_margin is not None and self.relaxed_outlier_margin > self.relaxed_margin
+        outer_lower, outer_upper = (
+            _widened(v.feature_lower_, v.feature_upper_, self.relaxed_outlier_margin) if outliers else (lower, upper)
+        )
         take, sub_offsets = _sub_csr(offsets, redo)
         sub_points = np.ascontiguousarray(points[take])
         wide = search[:4] + (lower, upper) + search[6:]
-        found, _, n_best, solutions, _, status = complete_batch(
-            sub_points, sub_offsets, np.ascontiguousarray(free[take]), labels[redo], *wide, budget, n_solutions
+        found, _, n_best, solutions, _, status = complete_batch_with_outliers(
+            sub_points, sub_offsets, np.ascontiguousarray(free[take]), labels[redo], *wide, budget, n_solutions,
+            outer_lower, outer_upper, int(outliers),
         )
         found, _ = self._tie_break(sub_points, sub_offsets, found, n_best, solutions, status == SEARCH_DONE,
                                    lower, upper, tie_margin)

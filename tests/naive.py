@@ -187,14 +187,17 @@ def search_frame_naive(cloud, candidates, kinds, tuples, lower, upper, weights, 
 # ---------------------------------------------------------------------------
 
 
-def complete_frame_naive(cloud, candidates, fixed, kinds, tuples, lower, upper, axis, min_markers, max_occluded):
+def complete_frame_naive(cloud, candidates, fixed, kinds, tuples, lower, upper, axis, min_markers, max_occluded,
+                         outer_lower=None, outer_upper=None, max_outliers=0):
     """The occlusion-tolerant search by brute force over every partial assignment.
 
     Every searched marker takes an available point or none (at most
     ``max_occluded`` none); an assignment counts when every feature whose
-    markers are all assigned accepts it. Returns ``(labels, best, n_best)``:
-    what all assignments with the most markers (at least ``min_markers``)
-    agree on, ``-1`` elsewhere. Only for small clouds.
+    markers are all assigned accepts it, or, with ``max_outliers``, when
+    at most that many of them reject it and those lie within ``outer_lower``,
+    ``outer_upper``. Returns ``(labels, best, n_best)``: what all
+    assignments with the most markers (at least ``min_markers``) agree on,
+    ``-1`` elsewhere. Only for small clouds.
     """
     from itertools import product
 
@@ -217,7 +220,9 @@ def complete_frame_naive(cloud, candidates, fixed, kinds, tuples, lower, upper, 
         evaluable = _needed_present(rows, tuples)[0]
         with np.errstate(invalid="ignore"):
             inside = (values >= lower) & (values <= upper)
-        if not (evaluable & ~inside).any():
+            outlier = ~inside & (values >= outer_lower) & (values <= outer_upper) if max_outliers else ~inside & False
+        rejected = evaluable & ~inside
+        if not (rejected & ~outlier).any() and rejected.sum() <= max_outliers:
             good.append(assign)
     counts = [int((a >= 0).sum()) for a in good]
     top = max([c for c in counts if c >= min_markers], default=-1)

@@ -149,10 +149,12 @@ def test_relaxed_search_labels_more_of_a_new_persons_raw_clouds(trained, capsys)
     import joblib
 
     from sklearn_mocap.cli import _load_labeler
-    from sklearn_mocap.labeler import _COMPLETION_RELAXED_MARGIN
+    from sklearn_mocap.labeler import _COMPLETION_RELAXED_MARGIN, _COMPLETION_RELAXED_OUTLIER_MARGIN
 
     model, root = trained
-    assert joblib.load(model).completion_.relaxed_margin == _COMPLETION_RELAXED_MARGIN
+    saved_solver = joblib.load(model).completion_
+    assert saved_solver.relaxed_margin == _COMPLETION_RELAXED_MARGIN
+    assert saved_solver.relaxed_outlier_margin == _COMPLETION_RELAXED_OUTLIER_MARGIN
     assert _load_labeler(model, relaxed_search=False).completion_.relaxed_margin is None
     rates = _rates_of_new_person(model, root, capsys, [], ["--no-relaxed-search"], ["--relaxed-search"])
     (fa_on, recall_on), (fa_off, recall_off) = rates[()], rates[("--no-relaxed-search",)]
@@ -160,10 +162,12 @@ def test_relaxed_search_labels_more_of_a_new_persons_raw_clouds(trained, capsys)
     assert fa_on <= fa_off + 0.5
     assert rates[("--relaxed-search",)] == rates[()]
     old = joblib.load(model)
-    old.completion_.set_params(relaxed_margin=None)  # as a model saved before the relaxed search
+    old.completion_.set_params(relaxed_margin=None, relaxed_outlier_margin=None)  # as a model saved before it
     saved = model.parent / "old.joblib"
     joblib.dump(old, saved)
-    assert _load_labeler(saved, relaxed_search=True).completion_.relaxed_margin == _COMPLETION_RELAXED_MARGIN
+    turned_on = _load_labeler(saved, relaxed_search=True).completion_
+    assert turned_on.relaxed_margin == _COMPLETION_RELAXED_MARGIN
+    assert turned_on.relaxed_outlier_margin == _COMPLETION_RELAXED_OUTLIER_MARGIN
 
 
 @pytest.mark.real_data

@@ -7,8 +7,14 @@ from hypothesis import strategies as st
 
 import naive
 from sklearn_mocap._kernels.boosting import feature_ranges
-from sklearn_mocap._kernels.completion import SEARCH_FIXED_REJECTED, complete_batch, tie_break_batch
+from sklearn_mocap._kernels.completion import (
+    SEARCH_FIXED_REJECTED,
+    complete_batch,
+    complete_batch_with_outliers,
+    tie_break_batch,
+)
 from sklearn_mocap._kernels.forward import complete_batch_forward
+from sklearn_mocap._kernels.geometry import DISTANCE
 from sklearn_mocap._kernels.search import SEARCH_BUDGET_EXCEEDED
 from sklearn_mocap.features import build_feature_pool
 
@@ -96,6 +102,79 @@ def test_kernel_agrees_with_brute_force(kernel, seed, n_markers, n_missing, n_ex
     for row in sols[0, : min(n_best[0], 4)]:
         assert (row >= 0).sum() == best[0]
         np.testing.assert_array_equal(row[fixed >= 0], fixed[fixed >= 0])
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    n_markers=st.integers(2, 5),
+    n_missing=st.integers(0, 2),
+    n_extra=st.integers(0, 2),
+    n_fixed=st.integers(0, 2),
+    max_outliers=st.integers(0, 2),
+    widen=st.floats(0.0, 1.0),
+)
+def test_outlier_kernel_agrees_with_brute_force(seed, n_markers, n_missing, n_extra, n_fixed, max_outliers, widen):
+    """``complete_batch_with_outliers``: up to ``max_outliers`` checks may fail inside the outer intervals."""
+    rng = np.random.RandomState(seed)
+    template = rng.normal(scale=100.0, size=(n_markers, 3))
+    kinds, tuples, lo, hi = _random_features(rng, n_markers, 14, template, 6.0)
+    width = np.where(np.isfinite(hi - lo), hi - lo, 0.0)
+    outer_lo, outer_hi = lo - widen * width, hi + widen * width
+    # Noisier than the intervals were made from, so that some checks fail, some of them by a little.
+    present = np.sort(rng.choice(n_markers, n_markers - min(n_missing, n_markers), replace=False))
+    cloud = np.vstack([template[present] + rng.normal(scale=8.0, size=(present.size, 3)),
+                       template[rng.randint(n_markers, size=n_extra)] + rng.normal(scale=20.0, size=(n_extra, 3))])
+    cloud = cloud[rng.permutation(len(cloud))]
+    fixed = np.full(n_markers, -1, dtype=np.int64)
+    fixed[rng.choice(n_markers, min(n_fixed, len(cloud)), replace=False)] = rng.choice(
+        len(cloud), min(n_fixed, len(cloud)), replace=False)
+    order = rng.permutation(n_markers).astype(np.int64)
+    check_order = rng.permutation(kinds.size).astype(np.int64)
+    points, offsets = cloud, np.array([0, len(cloud)], dtype=np.int64)
+    labels, best, n_best, _, _, status = complete_batch_with_outliers(
+        points, offsets, np.ones(len(cloud), np.bool_), fixed[None], order, check_order, kinds, tuples, lo, hi, 2,
+        2, n_markers, 10**7, 4, outer_lo, outer_hi, max_outliers,
+    )
+    want, want_best, want_n = naive.complete_frame_naive(
+        cloud, np.ones(len(cloud), bool), fixed, kinds, tuples, lo, hi, 2, 2, n_markers, outer_lo, outer_hi,
+        max_outliers,
+    )
+    if status[0] == SEARCH_FIXED_REJECTED:
+        assert want_n == 0
+        return
+    assert status[0] == 0
+    assert (n_best[0], best[0]) == (want_n, want_best)
+    np.testing.assert_array_equal(labels[0], want)
+
+
+def test_one_check_failed_by_a_little_is_allowed_once():
+    rng = np.random.RandomState(8)
+    template = rng.normal(scale=100.0, size=(5, 3))
+    kinds, tuples, lo, hi, order, check = _all_features_around(rng, template, 1.0)
+    cloud = template.copy()
+    distances = np.flatnonzero(kinds == DISTANCE)
+    value = lambda f: np.linalg.norm(cloud[tuples[f, 0]] - cloud[tuples[f, 1]])  # noqa: E731
+    args = (cloud, np.array([0, 5]), np.ones(5, np.bool_), -np.ones((1, 5), np.int64), order, check, kinds, tuples)
+
+    def search(lower, upper, max_outliers):
+        return complete_batch_with_outliers(*args, lower, upper, 2, 3, 5, 10**6, 4, lower - 50, upper + 50, max_outliers)
+
+    # One distance check now excludes the true value by 1 mm: the truth loses a marker unless one outlier is allowed.
+    narrow_hi = hi.copy()
+    narrow_hi[distances[0]] = value(distances[0]) - 1.0
+    assert search(lo, narrow_hi, 0)[1][0] == 4
+    labels, best, *_ = search(lo, narrow_hi, 1)
+    assert best[0] == 5 and labels[0].tolist() == [0, 1, 2, 3, 4]
+    # Two such checks (over other markers): one outlier is not enough, two are.
+    other = next(f for f in distances[1:] if set(tuples[f, :2]).isdisjoint(tuples[distances[0], :2]))
+    narrow_hi[other] = value(other) - 1.0
+    assert search(lo, narrow_hi, 1)[1][0] < 5
+    assert search(lo, narrow_hi, 2)[1][0] == 5
+    # Beyond the outer interval it is no outlier.
+    far_hi = hi.copy()
+    far_hi[distances[0]] = value(distances[0]) - 100.0
+    assert search(lo, far_hi, 1)[1][0] == 4
 
 
 @KERNELS

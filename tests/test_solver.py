@@ -393,13 +393,18 @@ def test_a_true_labeling_just_outside_an_interval_is_found_by_the_relaxed_search
     assert failing.sum() >= 10
 
     plain = narrow.complete(frames, max_occluded=15)
-    relaxed = copy.deepcopy(narrow).set_params(relaxed_margin=1.01 * need[f]).complete(frames, max_occluded=15)
     assert not _exactly_right(plain, truth)[failing].any()  # a marker of the check is left unlabeled
-    assert _exactly_right(relaxed, truth)[failing].mean() > 0.9
-    for first, second, t in zip(plain, relaxed, truth):
-        labeled = first >= 0
-        np.testing.assert_array_equal(second[labeled], first[labeled])  # the first search's labels stand
-        assert (second[~labeled & (second >= 0)] == t[~labeled & (second >= 0)]).all()
+    # Every interval wider by what that check needs, or only that one check allowed to miss by it.
+    for settings in ({"relaxed_margin": 1.01 * need[f]},
+                     {"relaxed_margin": 1e-6, "relaxed_outlier_margin": 1.01 * need[f]}):
+        relaxed = copy.deepcopy(narrow).set_params(**settings).complete(frames, max_occluded=15)
+        assert _exactly_right(relaxed, truth)[failing].mean() > 0.9
+        for first, second, t in zip(plain, relaxed, truth):
+            labeled = first >= 0
+            np.testing.assert_array_equal(second[labeled], first[labeled])  # the first search's labels stand
+            assert (second[~labeled & (second >= 0)] == t[~labeled & (second >= 0)]).all()
+    tiny = copy.deepcopy(narrow).set_params(relaxed_margin=1e-6).complete(frames, max_occluded=15)
+    assert _exactly_right(tiny, truth)[failing].mean() < 0.5  # the outlier, not the tiny margin, found them
     # Frames the first search labeled in full are not extended.
     points, offsets = frames_to_csr(frames, check=False)
     result = copy.deepcopy(narrow).set_params(relaxed_margin=1.01 * need[f])._complete_csr(
@@ -412,14 +417,15 @@ def test_a_true_labeling_just_outside_an_interval_is_found_by_the_relaxed_search
 def test_a_solver_saved_before_its_newer_parameters_loads_with_their_old_behaviour(solver, held_out):
     frames, _ = held_out
     state = solver.__getstate__()
-    for name in ("forward_fallback", "forward_node_budget", "tie_break_margin", "scale_augmentation", "relaxed_margin"):
+    for name in ("forward_fallback", "forward_node_budget", "tie_break_margin", "scale_augmentation", "relaxed_margin",
+                 "relaxed_outlier_margin"):
         del state[name]
     old = PartialSolver.__new__(PartialSolver)
     old.__setstate__(state)
     params = old.get_params()
     assert params["tie_break_margin"] is None and params["forward_fallback"] is False
     assert params["scale_augmentation"] is None and params["forward_node_budget"] is None
-    assert params["relaxed_margin"] is None
+    assert params["relaxed_margin"] is None and params["relaxed_outlier_margin"] is None
     clone(old)
     for got, want in zip(old.complete(frames), solver.complete(frames)):
         np.testing.assert_array_equal(got, want)

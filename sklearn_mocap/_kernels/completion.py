@@ -26,7 +26,8 @@ equally good labelings put on different points (a stray point that fits as
 well as the real one) stays unlabeled instead of being guessed.
 
 The feature arrays are the verifier's (``tuples`` in the solver's marker
-indices, ``-1`` unused), and the hard rule applies (one rejection prunes).
+indices, ``-1`` unused), and the hard rule applies (one rejection prunes;
+:func:`complete_batch_with_outliers` lets a few checks fail by a little).
 The checks close per frame: a feature is checked at the depth of the last of
 its markers the search assigns, in the priority order ``check_order``
 (features checked at the same depth keep that order, so the solver's own
@@ -110,14 +111,17 @@ def _all_fixed(fixed, n_fixed, min_markers, solutions):
 @njit(cache=True)
 def _complete_into(
     cloud, candidates, fixed, order, check_order, kinds, tuples, lower, upper, axis, min_markers, max_occluded,
-    node_budget, dist, nbr, nbd, sorted_row, assign, used, depth_marker, position, close_ptr, close_idx,
-    cursor, end, row, skipped, consensus, solutions,
+    node_budget, outer_lower, outer_upper, max_outliers, dist, nbr, nbd, sorted_row, assign, used, depth_marker,
+    position, close_ptr, close_idx, cursor, end, row, skipped, outliers_at, consensus, solutions,
 ):
     """Search one frame in caller-owned buffers; returns ``(best, n_best, nodes, status)``.
 
     ``consensus`` (one slot per marker) receives the agreed labeling:
     the fixed points, the point every best labeling gives a searched marker,
     ``-1`` elsewhere. ``solutions`` receives the first best labelings (rows).
+    Up to ``max_outliers`` checks of a labeling may fail ``lower``, ``upper``
+    where they pass ``outer_lower``, ``outer_upper`` (``outliers_at[d]``:
+    how many the choice at depth ``d`` used).
     """
     n_points = cloud.shape[0]
     n_markers = fixed.shape[0]
@@ -148,6 +152,10 @@ def _complete_into(
             n_depths += 1
     for d in range(n_depths + 2):
         close_ptr[d] = 0
+    # Windows must hold every point a check may still accept: the outer intervals where outliers are allowed.
+    window_lower = outer_lower if max_outliers > 0 else lower
+    window_upper = outer_upper if max_outliers > 0 else upper
+    n_outliers = 0
     for c in range(n_features):
         f = check_order[c]
         last = _closing_depth(tuples, f, position)
@@ -155,6 +163,9 @@ def _complete_into(
             # Every marker fixed: the fixed labels must pass it.
             v = _assigned_value(f, kinds, tuples, cloud, dist, n_points, assign, axis)
             if not (v >= lower[f] and v <= upper[f]):
+                if n_outliers < max_outliers and v >= outer_lower[f] and v <= outer_upper[f]:
+                    n_outliers += 1
+                    continue
                 return 0, 0, 0, SEARCH_FIXED_REJECTED
             continue
         close_ptr[last + 2] += 1
@@ -201,6 +212,7 @@ def _complete_into(
                     entering = False
                     continue
                 skipped[depth] = False
+                outliers_at[depth] = 0
                 cursor[depth] = 0
                 end[depth] = n_points
                 row[depth] = -1
@@ -215,7 +227,8 @@ def _complete_into(
                             ready = False
                     if not ready:
                         continue
-                    a, low, high = _window(f, marker, kinds, tuples, lower, upper, assign, dist, n_points)
+                    a, low, high = _window(f, marker, kinds, tuples, window_lower, window_upper, assign, dist,
+                                           n_points)
                     if a < 0:
                         continue
                     if not sorted_row[a]:
@@ -234,6 +247,8 @@ def _complete_into(
                     assign[marker] = -1
                     n_assigned -= 1
                     n_free += 1
+                    n_outliers -= outliers_at[depth]
+                    outliers_at[depth] = 0
                 elif skipped[depth]:
                     depth -= 1
                     continue
@@ -252,6 +267,7 @@ def _complete_into(
                     return best, n_best, nodes, SEARCH_BUDGET_EXCEEDED
                 assign[marker] = p
                 ok = True
+                extra = 0
                 for c in range(close_ptr[depth], close_ptr[depth + 1]):
                     f = close_idx[c]
                     i0 = assign[tuples[f, 0]]
@@ -264,6 +280,9 @@ def _complete_into(
                         continue  # a marker of this check is declared occluded
                     v = _value(kinds[f], cloud, dist, n_points, i0, i1, i2, i3, axis)
                     if not (v >= lower[f] and v <= upper[f]):
+                        if n_outliers + extra < max_outliers and v >= outer_lower[f] and v <= outer_upper[f]:
+                            extra += 1
+                            continue
                         ok = False
                         break
                 if ok:
@@ -274,6 +293,8 @@ def _complete_into(
                 used[p] = True
                 n_assigned += 1
                 n_free -= 1
+                outliers_at[depth] = extra
+                n_outliers += extra
                 depth += 1
                 entering = True
                 continue
@@ -312,10 +333,10 @@ def _workspace(n_points, n_markers, n_features):
         np.empty(n_markers + 1, dtype=np.int64),
         np.empty(n_markers + 1, dtype=np.int64),
         np.empty(n_markers + 1, dtype=np.bool_),
+        np.empty(n_markers + 1, dtype=np.int64),
     )
 
 
-@njit(parallel=True, cache=True)
 def complete_batch(
     points, offsets, candidate_mask, fixed, order, check_order, kinds, tuples, lower, upper, axis, min_markers,
     max_occluded, node_budget, max_solutions,
@@ -359,6 +380,27 @@ def complete_batch(
         ``SEARCH_DONE``, ``SEARCH_BUDGET_EXCEEDED`` or ``SEARCH_FIXED_REJECTED``;
         a frame that is not done keeps its fixed labels only.
     """
+    return complete_batch_with_outliers(
+        points, offsets, candidate_mask, fixed, order, check_order, kinds, tuples, lower, upper, axis, min_markers,
+        max_occluded, node_budget, max_solutions, lower, upper, 0,
+    )
+
+
+@njit(parallel=True, cache=True)
+def complete_batch_with_outliers(
+    points, offsets, candidate_mask, fixed, order, check_order, kinds, tuples, lower, upper, axis, min_markers,
+    max_occluded, node_budget, max_solutions, outer_lower, outer_upper, max_outliers,
+):
+    """:func:`complete_batch` where up to ``max_outliers`` checks of a labeling may fail by a little.
+
+    A check that fails its interval ``lower``, ``upper`` but passes the
+    wider ``outer_lower``, ``outer_upper`` is an *outlier*; a labeling may
+    have up to ``max_outliers`` of them (fixed labels' own checks included)
+    and still count. With ``max_outliers=0`` this is :func:`complete_batch`.
+    The relaxed search of :class:`~sklearn_mocap.solver.PartialSolver`
+    uses it: a true labeling of a person unlike the training people often
+    misses just one check, by more than the intervals' margin.
+    """
     n_frames = offsets.shape[0] - 1
     n_markers = fixed.shape[1]
     labels = np.full((n_frames, n_markers), -1, dtype=np.int64)
@@ -373,15 +415,15 @@ def complete_batch(
         stop_frame = min(first + _CHUNK, n_frames)
         largest = _largest_frame(offsets, first, stop_frame)
         (dist, nbr, nbd, sorted_row, assign, used, depth_marker, position, close_ptr, close_idx, cursor, end,
-         row, skipped) = _workspace(largest, n_markers, kinds.shape[0])
+         row, skipped, outliers_at) = _workspace(largest, n_markers, kinds.shape[0])
         for i in range(first, stop_frame):
             start = offsets[i]
             stop = offsets[i + 1]
             b, nb, nd, st = _complete_into(
                 points[start:stop], candidate_mask[start:stop], fixed[i], order, check_order, kinds, tuples,
-                lower, upper, axis, min_markers, max_occluded, node_budget, dist, nbr, nbd, sorted_row, assign,
-                used, depth_marker, position, close_ptr, close_idx, cursor, end, row, skipped, labels[i],
-                solutions[i],
+                lower, upper, axis, min_markers, max_occluded, node_budget, outer_lower, outer_upper, max_outliers,
+                dist, nbr, nbd, sorted_row, assign, used, depth_marker, position, close_ptr, close_idx, cursor, end,
+                row, skipped, outliers_at, labels[i], solutions[i],
             )
             if st != SEARCH_DONE:
                 for m in range(n_markers):
