@@ -34,7 +34,7 @@ from .markers import MarkerModel, get_marker_model
 from .simulation import _marker_centroids, simulate_frames
 from .utils import numba_threads
 from .utils._persistence import ParametersAddedLaterMixin
-from .verifier import GeometricAdaBoostVerifier, make_verifier_table
+from .verifier import GeometricAdaBoostVerifier, make_verifier_table, _widened_intervals
 
 __all__ = [
     "CompletionResult",
@@ -587,12 +587,6 @@ def _check_subset(subset, model: MarkerModel) -> np.ndarray:
     return np.sort(idx)
 
 
-def _widened(lower, upper, margin):
-    """Intervals widened on both sides by ``margin`` times their width (unbounded ones stay as they are)."""
-    width = np.where(np.isfinite(upper - lower), upper - lower, 0.0)
-    return lower - margin * width, upper + margin * width
-
-
 #: Parameters of PartialSolver newer than its first saved models, with the behaviour those had.
 _PARAMETERS_ADDED_LATER = {
     "forward_fallback": False, "forward_node_budget": None, "tie_break_margin": None, "scale_augmentation": None,
@@ -711,8 +705,9 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         ``None``: no check may fail. The labeler's default completion solver
         sets ``0.10``; measured as above, 4 occlusions recall 91.92 ->
         93.06 %, wrong labels 0.115 -> 0.114 %; raw clouds 91.33 -> 94.37 %,
-        0.586 -> 0.856 % (all of the added wrong labels in HC040A14's
-        frames; without them 94.05 -> 96.78 %, 0.165 -> 0.118 %).
+        0.586 -> 0.856 % (the added wrong labels in HC040A14's frames;
+        without them 94.05 -> 96.78 %, 0.165 -> 0.118 %: 68 -> 50 wrong
+        labels).
     scale_augmentation : array-like of float or None, default=None
         People of other sizes to learn from: :meth:`fit` also trains on
         every training frame (and its clutter) scaled about its centroid by
@@ -1168,12 +1163,14 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         if not redo.size:
             return labels, relaxed
         v = self.verifier_
-        lower, upper = _widened(v.feature_lower_, v.feature_upper_, self.relaxed_margin)
+        lower, upper = _widened_intervals(v.feature_lower_, v.feature_upper_, self.relaxed_margin)
         # One search, not one per margin: where an outlier admits more labelings, they tie instead of one guess.
         outliers = self.relaxed_outlier_margin is not None and self.relaxed_outlier_margin > self.relaxed_margin
-        outer_lower, outer_upper = (
-            _widened(v.feature_lower_, v.feature_upper_, self.relaxed_outlier_margin) if outliers else (lower, upper)
-        )
+        outer_lower, outer_upper = (lower, upper)
+        if outliers:
+            outer_lower, outer_upper = _widened_intervals(
+                v.feature_lower_, v.feature_upper_, self.relaxed_outlier_margin
+            )
         take, sub_offsets = _sub_csr(offsets, redo)
         sub_points = np.ascontiguousarray(points[take])
         wide = search[:4] + (lower, upper) + search[6:]

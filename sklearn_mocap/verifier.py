@@ -128,6 +128,12 @@ class _SelectionProblem:
         )
 
 
+def _widened_intervals(lower, upper, margin):
+    """Intervals widened on both sides by ``margin`` times their width (unbounded ones stay as they are)."""
+    width = np.where(np.isfinite(upper - lower), upper - lower, 0.0)
+    return lower - margin * width, upper + margin * width
+
+
 class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
     """Accept or reject (partial) labelings with geometric weak classifiers.
 
@@ -502,10 +508,9 @@ class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
         highs = np.array([r[1] for r in ranges])
         for k, person in enumerate(people):
             others = np.arange(people.size) != k
-            lo, hi = lows[others].min(axis=0), highs[others].max(axis=0)
-            margin = self.tolerance * np.where(np.isfinite(hi - lo), hi - lo, 0.0)
+            lo, hi = _widened_intervals(lows[others].min(axis=0), highs[others].max(axis=0), self.tolerance)
             reject, evaluable = rejection_matrix(
-                np.ascontiguousarray(positives[groups == person]), pool.kinds, pool.tuples, lo - margin, hi + margin, axis
+                np.ascontiguousarray(positives[groups == person]), pool.kinds, pool.tuples, lo, hi, axis
             )
             n_eval = evaluable.sum(axis=0)
             accepted = 1.0 - reject.sum(axis=0) / np.maximum(n_eval, 1)

@@ -220,7 +220,10 @@ def complete_frame_naive(cloud, candidates, fixed, kinds, tuples, lower, upper, 
         evaluable = _needed_present(rows, tuples)[0]
         with np.errstate(invalid="ignore"):
             inside = (values >= lower) & (values <= upper)
-            outlier = ~inside & (values >= outer_lower) & (values <= outer_upper) if max_outliers else ~inside & False
+            if max_outliers:
+                outlier = ~inside & (values >= outer_lower) & (values <= outer_upper)
+            else:
+                outlier = np.zeros_like(inside)
         rejected = evaluable & ~inside
         if not (rejected & ~outlier).any() and rejected.sum() <= max_outliers:
             good.append(assign)
