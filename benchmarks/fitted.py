@@ -35,7 +35,8 @@ DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn
 #: 4: its scale augmentation; 5: its forward fallback; 6: the labeler's
 #: completion_mode='merge' and the fallback's own node budget, which change
 #: ``completion_hit_rates_``; older labelers load with completion_mode='fixed';
-#: 7: the completion solver's relaxed search, which changes them too).
+#: 7: the completion solver's relaxed search, which changes them too;
+#: 8: its one outlier check, likewise).
 _FORMAT_VERSION = 8
 
 

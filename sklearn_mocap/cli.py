@@ -127,8 +127,10 @@ def _load_labeler(path, forward_fallback=None, completion_mode=None, relaxed_sea
         labeler.completion_.set_params(forward_fallback=forward_fallback)
     if relaxed_search is not None and labeler.completion_ is not None:
         solver = labeler.completion_
-        margin = (solver.relaxed_margin or _COMPLETION_RELAXED_MARGIN) if relaxed_search else None
-        outlier = (solver.relaxed_outlier_margin or _COMPLETION_RELAXED_OUTLIER_MARGIN) if relaxed_search else None
+        margin, outlier = None, None
+        if relaxed_search:
+            margin = solver.relaxed_margin or _COMPLETION_RELAXED_MARGIN
+            outlier = solver.relaxed_outlier_margin or _COMPLETION_RELAXED_OUTLIER_MARGIN
         solver.set_params(relaxed_margin=margin, relaxed_outlier_margin=outlier)
     if completion_mode is not None:
         labeler.set_params(completion_mode=completion_mode)

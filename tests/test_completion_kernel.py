@@ -44,15 +44,38 @@ KERNELS = pytest.mark.parametrize("kernel", [complete_batch, complete_batch_forw
 
 
 def _run(frames, fixed, kinds, tuples, lo, hi, order, check_order, min_markers, max_occluded, budget=10**7,
-         candidates=None, kernel=complete_batch, max_solutions=4):
+         candidates=None, kernel=complete_batch, max_solutions=4, outliers=()):
+    """One kernel call over ``frames``; ``outliers``: ``(outer_lo, outer_hi, max_outliers)`` for ``complete_batch_with_outliers``."""
     sizes = [len(f) for f in frames]
     offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
     points = np.vstack(frames) if sum(sizes) else np.empty((0, 3))
     mask = np.ones(len(points), np.bool_) if candidates is None else np.concatenate(candidates)
     return kernel(
         points, offsets, mask, np.asarray(fixed, dtype=np.int64), order, check_order, kinds, tuples, lo, hi, 2,
-        min_markers, max_occluded, budget, max_solutions,
+        min_markers, max_occluded, budget, max_solutions, *outliers,
     )
+
+
+def _random_case(rng, n_markers, n_missing, n_extra, n_fixed, tolerance, noise):
+    """Features around a random template and a cloud of it: markers gone, stray points near it, some fixed on their points.
+
+    Returns ``cloud, fixed, kinds, tuples, lo, hi, order, check_order``; the
+    cloud's markers move by ``noise`` mm, the intervals come from copies jittered by ``tolerance``.
+    """
+    template = rng.normal(scale=100.0, size=(n_markers, 3))
+    kinds, tuples, lo, hi = _random_features(rng, n_markers, 14, template, tolerance)
+    present = np.sort(rng.choice(n_markers, n_markers - min(n_missing, n_markers), replace=False))
+    cloud = np.vstack([template[present] + rng.normal(scale=noise, size=(present.size, 3)),
+                       template[rng.randint(n_markers, size=n_extra)] + rng.normal(scale=20.0, size=(n_extra, 3))])
+    perm = rng.permutation(len(cloud))
+    cloud = cloud[perm]
+    where = np.argsort(perm)  # where[i]: row of original point i in the shuffled cloud
+    fixed = np.full(n_markers, -1, dtype=np.int64)
+    for j in rng.permutation(present.size)[: min(n_fixed, present.size)]:
+        fixed[present[j]] = where[j]
+    order = rng.permutation(n_markers).astype(np.int64)
+    check_order = rng.permutation(kinds.size).astype(np.int64)
+    return cloud, fixed, kinds, tuples, lo, hi, order, check_order
 
 
 @KERNELS
@@ -68,21 +91,9 @@ def _run(frames, fixed, kinds, tuples, lo, hi, order, check_order, min_markers, 
 )
 def test_kernel_agrees_with_brute_force(kernel, seed, n_markers, n_missing, n_extra, n_fixed, max_occluded,
                                         min_markers):
-    rng = np.random.RandomState(seed)
-    template = rng.normal(scale=100.0, size=(n_markers, 3))
-    kinds, tuples, lo, hi = _random_features(rng, n_markers, 14, template, 15.0)
-    # A cloud: the template moved a bit with some markers gone, plus stray points near it, shuffled.
-    present = np.sort(rng.choice(n_markers, n_markers - min(n_missing, n_markers), replace=False))
-    cloud = np.vstack([template[present] + rng.normal(scale=5.0, size=(present.size, 3)),
-                       template[rng.randint(n_markers, size=n_extra)] + rng.normal(scale=20.0, size=(n_extra, 3))])
-    perm = rng.permutation(len(cloud))
-    cloud = cloud[perm]
-    where = np.argsort(perm)  # where[i]: row of original point i in the shuffled cloud
-    fixed = np.full(n_markers, -1, dtype=np.int64)
-    for j in rng.permutation(present.size)[: min(n_fixed, present.size)]:
-        fixed[present[j]] = where[j]
-    order = rng.permutation(n_markers).astype(np.int64)
-    check_order = rng.permutation(kinds.size).astype(np.int64)
+    cloud, fixed, kinds, tuples, lo, hi, order, check_order = _random_case(
+        np.random.RandomState(seed), n_markers, n_missing, n_extra, n_fixed, tolerance=15.0, noise=5.0
+    )
     labels, best, n_best, sols, nodes, status = _run(
         [cloud], fixed[None], kinds, tuples, lo, hi, order, check_order, min_markers, max_occluded, kernel=kernel
     )
@@ -116,25 +127,15 @@ def test_kernel_agrees_with_brute_force(kernel, seed, n_markers, n_missing, n_ex
 )
 def test_outlier_kernel_agrees_with_brute_force(seed, n_markers, n_missing, n_extra, n_fixed, max_outliers, widen):
     """``complete_batch_with_outliers``: up to ``max_outliers`` checks may fail inside the outer intervals."""
-    rng = np.random.RandomState(seed)
-    template = rng.normal(scale=100.0, size=(n_markers, 3))
-    kinds, tuples, lo, hi = _random_features(rng, n_markers, 14, template, 6.0)
+    # Noisier than the intervals were made from, so that some checks fail, some of them by a little.
+    cloud, fixed, kinds, tuples, lo, hi, order, check_order = _random_case(
+        np.random.RandomState(seed), n_markers, n_missing, n_extra, n_fixed, tolerance=6.0, noise=8.0
+    )
     width = np.where(np.isfinite(hi - lo), hi - lo, 0.0)
     outer_lo, outer_hi = lo - widen * width, hi + widen * width
-    # Noisier than the intervals were made from, so that some checks fail, some of them by a little.
-    present = np.sort(rng.choice(n_markers, n_markers - min(n_missing, n_markers), replace=False))
-    cloud = np.vstack([template[present] + rng.normal(scale=8.0, size=(present.size, 3)),
-                       template[rng.randint(n_markers, size=n_extra)] + rng.normal(scale=20.0, size=(n_extra, 3))])
-    cloud = cloud[rng.permutation(len(cloud))]
-    fixed = np.full(n_markers, -1, dtype=np.int64)
-    fixed[rng.choice(n_markers, min(n_fixed, len(cloud)), replace=False)] = rng.choice(
-        len(cloud), min(n_fixed, len(cloud)), replace=False)
-    order = rng.permutation(n_markers).astype(np.int64)
-    check_order = rng.permutation(kinds.size).astype(np.int64)
-    points, offsets = cloud, np.array([0, len(cloud)], dtype=np.int64)
-    labels, best, n_best, _, _, status = complete_batch_with_outliers(
-        points, offsets, np.ones(len(cloud), np.bool_), fixed[None], order, check_order, kinds, tuples, lo, hi, 2,
-        2, n_markers, 10**7, 4, outer_lo, outer_hi, max_outliers,
+    labels, best, n_best, _, _, status = _run(
+        [cloud], fixed[None], kinds, tuples, lo, hi, order, check_order, 2, n_markers,
+        kernel=complete_batch_with_outliers, outliers=(outer_lo, outer_hi, max_outliers),
     )
     want, want_best, want_n = naive.complete_frame_naive(
         cloud, np.ones(len(cloud), bool), fixed, kinds, tuples, lo, hi, 2, 2, n_markers, outer_lo, outer_hi,
@@ -155,10 +156,10 @@ def test_one_check_failed_by_a_little_is_allowed_once():
     cloud = template.copy()
     distances = np.flatnonzero(kinds == DISTANCE)
     value = lambda f: np.linalg.norm(cloud[tuples[f, 0]] - cloud[tuples[f, 1]])  # noqa: E731
-    args = (cloud, np.array([0, 5]), np.ones(5, np.bool_), -np.ones((1, 5), np.int64), order, check, kinds, tuples)
 
     def search(lower, upper, max_outliers):
-        return complete_batch_with_outliers(*args, lower, upper, 2, 3, 5, 10**6, 4, lower - 50, upper + 50, max_outliers)
+        return _run([cloud], -np.ones((1, 5)), kinds, tuples, lower, upper, order, check, 3, 5, budget=10**6,
+                    kernel=complete_batch_with_outliers, outliers=(lower - 50, upper + 50, max_outliers))
 
     # One distance check now excludes the true value by 1 mm: the truth loses a marker unless one outlier is allowed.
     narrow_hi = hi.copy()
