@@ -36,8 +36,9 @@ DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn
 #: completion_mode='merge' and the fallback's own node budget, which change
 #: ``completion_hit_rates_``; older labelers load with completion_mode='fixed';
 #: 7: the completion solver's relaxed search, which changes them too;
-#: 8: its one outlier check, likewise).
-_FORMAT_VERSION = 8
+#: 8: its one outlier check, likewise; 9: its tie break between labelings of
+#: different markers, which needs the checks' training moments).
+_FORMAT_VERSION = 9
 
 
 def training_clutter(data, index):

@@ -75,6 +75,10 @@ _COMPLETION_RELAXED_MARGIN = 0.03
 #: Where one check may miss by more (``PartialSolver.relaxed_outlier_margin``): a tenth of its width;
 #: the true labelings of new people that fail by more than 3 % mostly fail one check, by less.
 _COMPLETION_RELAXED_OUTLIER_MARGIN = 0.10
+#: Its tie break between best labelings of different markers that place every point
+#: (``PartialSolver.occlusion_tie_break_margin``): the most typical wins when the runner-up
+#: scores 20 % more; on 4-occlusion frames of new people 263 more right labels for 3 wrong ones.
+_COMPLETION_OCCLUSION_TIE_BREAK = 0.2
 #: MarkerLabeler parameters newer than its first saved models, with the behaviour those had.
 _PARAMETERS_ADDED_LATER = {"completion_mode": "fixed"}
 
@@ -91,6 +95,7 @@ def _default_completion_solver(n_markers, n_occlusions, **params):
     defaults = dict(
         verifier=verifier, max_occluded=n_markers, n_occlusions=n_occlusions,
         max_solutions=_COMPLETION_SOLUTIONS, tie_break_margin=_COMPLETION_TIE_BREAK,
+        occlusion_tie_break_margin=_COMPLETION_OCCLUSION_TIE_BREAK,
         scale_augmentation=_COMPLETION_SCALES, forward_fallback=_COMPLETION_FORWARD_FALLBACK,
         forward_node_budget=_COMPLETION_FORWARD_BUDGET, relaxed_margin=_COMPLETION_RELAXED_MARGIN,
         relaxed_outlier_margin=_COMPLETION_RELAXED_OUTLIER_MARGIN,
@@ -187,7 +192,9 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     every best labeling the verifier accepts gives it that point; where the
     best labelings label the same markers with different points (a marker
     of another set next to a model marker), the one that fits the
-    verifier's intervals best, by a margin, decides; markers it leaves
+    verifier's intervals best, by a margin, decides (and where they label
+    different markers but place every point, the one most typical of the
+    training frames); markers it leaves
     unlabeled are searched once more with every interval a little wider (a
     new person's true labeling often fails a check by a hair). Its labels
     and the ensemble's are merged by the labeling matrix's rules (see
@@ -244,7 +251,8 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     completion_solver : PartialSolver or None, default=None
         Template of the completion solver, fitted on the full model.
         ``None``: ``PartialSolver(max_occluded=n_markers, max_solutions=64,
-        tie_break_margin=1.0, scale_augmentation=(0.95, 1.05),
+        tie_break_margin=1.0, occlusion_tie_break_margin=0.2,
+        scale_augmentation=(0.95, 1.05),
         forward_fallback=True, forward_node_budget=20_000,
         relaxed_margin=0.03, relaxed_outlier_margin=0.10)`` with
         ``n_occlusions`` as above and the
@@ -298,7 +306,15 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         a tenth of its width, measured the same way: raw clouds recall
         91.33 -> 94.37 % (without HC040A14's frames 94.05 -> 96.78 %,
         wrong labels 0.165 -> 0.118 %), 4 occlusions 91.92 -> 93.06 %,
-        0.115 -> 0.114 %.
+        0.115 -> 0.114 %. The tie break between labelings of different
+        markers (``occlusion_tie_break_margin=0.2``): of the 4-occlusion
+        frames' misses, half were best labelings that tie, one declaring
+        occluded a marker that another labels; where they place every
+        point, the one most typical of the training frames decides if the
+        next scores 20 % more: measured the same way, 4 occlusions recall
+        93.06 -> 95.05 %, wrong labels 14 -> 17 (0.114 -> 0.135 %); raw
+        clouds unchanged (their ties leave points over; deciding those
+        anyway added 33 wrong labels in fold 0 and no right one).
     clutter_negatives : bool, default=True
         When the training frames hold points that are no marker of the
         model (label ``-1``: the lab's other marker sets, fragments), the

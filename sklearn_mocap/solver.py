@@ -19,7 +19,14 @@ from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import HasMethods, Interval
 from sklearn.utils.validation import check_is_fitted
 
-from ._kernels.completion import SEARCH_FIXED_REJECTED, complete_batch, complete_batch_with_outliers, tie_break_batch
+from ._kernels.boosting import feature_moments
+from ._kernels.completion import (
+    SEARCH_FIXED_REJECTED,
+    complete_batch,
+    complete_batch_with_outliers,
+    occlusion_tie_break_batch,
+    tie_break_batch,
+)
 from ._kernels.forward import complete_batch_forward
 from ._kernels.geometry import DISTANCE, SIMILARITY_RATIO
 from ._kernels.search import (
@@ -442,7 +449,8 @@ class CompletionResult:
     tie_broken : ndarray of shape (n_frames,), bool
         Frames whose ``labels`` are the best-fitting of their best
         labelings rather than what they all agree on (see
-        ``tie_break_margin`` of :class:`PartialSolver`).
+        ``tie_break_margin`` and ``occlusion_tie_break_margin`` of
+        :class:`PartialSolver`).
     relaxed : ndarray of shape (n_frames,), bool
         Frames whose ``labels`` the relaxed search extended (see
         ``relaxed_margin`` of :class:`PartialSolver`); ``best``,
@@ -590,7 +598,7 @@ def _check_subset(subset, model: MarkerModel) -> np.ndarray:
 #: Parameters of PartialSolver newer than its first saved models, with the behaviour those had.
 _PARAMETERS_ADDED_LATER = {
     "forward_fallback": False, "forward_node_budget": None, "tie_break_margin": None, "scale_augmentation": None,
-    "relaxed_margin": None, "relaxed_outlier_margin": None,
+    "relaxed_margin": None, "relaxed_outlier_margin": None, "occlusion_tie_break_margin": None,
 }
 
 
@@ -674,7 +682,30 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         the lowest score, if lower than every other by more than the
         margin, gives the frame's labels. Best labelings that label
         different markers (one declares a marker occluded that another
-        labels) are never decided this way.
+        labels) are never decided this way (see
+        ``occlusion_tie_break_margin``).
+    occlusion_tie_break_margin : float or None, default=None
+        How :meth:`complete` answers a frame whose best labelings label
+        different markers: one declares occluded a marker that another
+        labels (with 4 of 15 markers occluded, a heel point that fits the
+        toe as well). ``None``: what they all agree on. A number: where
+        every one of them places every point it may use (the tie is then
+        only which marker each point is), each is scored by the mean over
+        its checks of ``((value - mean) / std)**2`` with the check's mean
+        and standard deviation over the training frames (``check_mean_``,
+        ``check_std_``;
+        :func:`~sklearn_mocap._kernels.completion.occlusion_tie_break_batch`),
+        and the lowest gives the frame's labels if the next is above
+        ``(1 + occlusion_tie_break_margin)`` times it. A frame whose best
+        labelings leave points over is never decided this way: a marker of
+        another set may stand in for a model marker there, which the
+        training frames cannot weigh. Applies to the relaxed search too.
+        The labeler's default completion solver sets ``0.2``; measured on
+        the peers' frames of ``benchmarks/results/peers.md`` (people not
+        trained on, 4 folds), 4 occlusions recall 93.06 -> 95.05 %, wrong
+        labels 14 -> 17 (``0.1``: 96.01 %, 23); raw clouds unchanged
+        (deciding their ties too: fold 0 gained 33 wrong labels, no right
+        one).
     relaxed_margin : float > 0 or None, default=None
         A second chance for the markers :meth:`complete` leaves unlabeled.
         A new person's true labeling often fails one check by a hair (on
@@ -771,6 +802,12 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         or ``-1``.
     n_mined_negatives_ : int
         Wrong labelings added to the verifier's negatives by mining.
+    check_mean_, check_std_ : ndarray of shape (n_checks,) or None
+        Mean and standard deviation of each of the verifier's checks
+        (``verifier_.feature_kinds_``...) over the training frames, scaled
+        copies included: what ``occlusion_tie_break_margin`` weighs
+        labelings by. ``None`` for a solver an ensemble search fitted from
+        its shared work.
     hit_rates_ : ndarray of shape (n_subset,) or None
         Set by :meth:`measure_hit_rates`, with ``answer_rate_`` and
         ``n_answers_``.
@@ -800,6 +837,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         "forward_fallback": ["boolean"],
         "forward_node_budget": [None, Interval(numbers.Integral, 1, None, closed="left")],
         "tie_break_margin": [None, Interval(numbers.Real, 0, None, closed="left")],
+        "occlusion_tie_break_margin": [None, Interval(numbers.Real, 0, None, closed="left")],
         "relaxed_margin": [None, Interval(numbers.Real, 0, None, closed="neither")],
         "relaxed_outlier_margin": [None, Interval(numbers.Real, 0, None, closed="neither")],
         "scale_augmentation": [None, "array-like"],
@@ -825,6 +863,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         forward_fallback=False,
         forward_node_budget=None,
         tie_break_margin=None,
+        occlusion_tie_break_margin=None,
         relaxed_margin=None,
         relaxed_outlier_margin=None,
         scale_augmentation=None,
@@ -847,6 +886,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         self.forward_fallback = forward_fallback
         self.forward_node_budget = forward_node_budget
         self.tie_break_margin = tie_break_margin
+        self.occlusion_tie_break_margin = occlusion_tie_break_margin
         self.relaxed_margin = relaxed_margin
         self.relaxed_outlier_margin = relaxed_outlier_margin
         self.scale_augmentation = scale_augmentation
@@ -931,6 +971,12 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
                 min_occlusions=1, clutter=clutter,
             )
             self._mine_occluded(problem, occluded)
+        v = self.verifier_
+        with numba_threads(self.n_jobs):
+            self.check_mean_, self.check_std_ = feature_moments(
+                np.ascontiguousarray(marker_arrays[:, self.subset_], dtype=np.float64), v.feature_kinds_,
+                v.feature_markers_, v.vertical_axis_,
+            )
         self.hit_rates_ = None
         return self
 
@@ -1007,6 +1053,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         )
         problem = self.verifier_._fit_from_evidence(evidence, self.subset_)
         problem = self._mine(problem, mining)
+        self.check_mean_ = self.check_std_ = None
         self.hit_rates_ = None
         return self
 
@@ -1124,6 +1171,11 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
                 status[redo] = again[5]
             labels, tie_broken = self._tie_break(points, offsets, labels, n_best, solutions, status == SEARCH_DONE,
                                                  v.feature_lower_, v.feature_upper_, margin)
+            if tie_break:
+                labels, occlusion_broken = self._occlusion_tie_break(
+                    points, offsets, mask, fixed, labels, n_best, solutions, status == SEARCH_DONE
+                )
+                tie_broken |= occlusion_broken
             relaxed = np.zeros(len(labels), dtype=np.bool_)
             if relax and self.relaxed_margin is not None:
                 labels, relaxed = self._extend_relaxed(
@@ -1142,6 +1194,18 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         return tie_break_batch(
             points, offsets, labels, n_best, solutions, done, v.feature_kinds_, v.feature_markers_, lower, upper,
             v.vertical_axis_, float(margin),
+        )
+
+    def _occlusion_tie_break(self, points, offsets, candidates, fixed, labels, n_best, solutions, done):
+        """``occlusion_tie_break_batch`` with the training moments of the checks (none without the margin)."""
+        mean = getattr(self, "check_mean_", None)
+        if self.occlusion_tie_break_margin is None or mean is None:
+            return labels, np.zeros(len(labels), dtype=np.bool_)
+        v = self.verifier_
+        return occlusion_tie_break_batch(
+            points, offsets, np.ascontiguousarray(candidates), np.ascontiguousarray(fixed), labels, n_best, solutions,
+            done, v.feature_kinds_, v.feature_markers_, mean, self.check_std_, v.vertical_axis_,
+            float(self.occlusion_tie_break_margin),
         )
 
     def _extend_relaxed(self, points, offsets, mask, labels, done, search, budget, n_solutions, tie_margin):
@@ -1180,6 +1244,9 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         )
         found, _ = self._tie_break(sub_points, sub_offsets, found, n_best, solutions, status == SEARCH_DONE,
                                    lower, upper, tie_margin)
+        found, _ = self._occlusion_tie_break(
+            sub_points, sub_offsets, free[take], labels[redo], found, n_best, solutions, status == SEARCH_DONE
+        )
         keep = status == SEARCH_DONE
         relaxed[redo] = keep & ((found >= 0).sum(axis=1) > (labels[redo] >= 0).sum(axis=1))
         labels = labels.copy()

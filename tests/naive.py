@@ -6,6 +6,8 @@ so that a test can compare the two on random data. One section per kernel
 module; keep the twins independent of each other's sections.
 """
 
+import warnings
+
 import numpy as np
 
 # ---------------------------------------------------------------------------
@@ -102,6 +104,14 @@ def feature_ranges_naive(marker_points, kinds, tuples, axis):
     lower = np.where(finite, values, np.inf).min(axis=0, initial=np.inf)
     upper = np.where(finite, values, -np.inf).max(axis=0, initial=-np.inf)
     return lower, upper, finite.sum(axis=0)
+
+
+def feature_moments_naive(marker_points, kinds, tuples, axis):
+    values = evaluate_features_naive(marker_points, kinds, tuples, axis)
+    values = np.where(np.isfinite(values), values, np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: NaN, as the kernel says
+        return np.nanmean(values, axis=0), np.nanstd(values, axis=0)
 
 
 def rejection_matrix_naive(marker_points, kinds, tuples, lower, upper, axis):
@@ -257,5 +267,30 @@ def tie_break_frame_naive(cloud, labels, solutions, kinds, tuples, lower, upper,
         scores.append(np.sum(np.square(z[usable & np.isfinite(z)])))
     order = np.argsort(scores, kind="stable")
     if scores[order[1]] - scores[order[0]] > margin:
+        return solutions[order[0]].copy(), True
+    return labels.copy(), False
+
+
+def occlusion_tie_break_frame_naive(cloud, candidates, fixed, labels, solutions, kinds, tuples, mean, std, axis, margin):
+    """Twin of ``occlusion_tie_break_batch`` for one finished frame whose ``solutions`` are all its best labelings.
+
+    Returns the frame's labels and whether a labeling was chosen.
+    """
+    solutions = np.asarray(solutions)
+    if len(solutions) < 2 or np.all((solutions >= 0) == (solutions[0] >= 0)):
+        return labels.copy(), False
+    if np.sum((solutions[0] >= 0) & (fixed < 0)) < np.sum(candidates):
+        return labels.copy(), False  # a point the search could use is left over
+    usable = (std > 0) & np.isfinite(mean)
+    scores = []
+    for labeling in solutions:
+        rows = np.full((1, labeling.size, 3), np.nan)
+        rows[0, labeling >= 0] = cloud[labeling[labeling >= 0]]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = (evaluate_features_naive(rows, kinds, tuples, axis)[0] - mean) / std
+        z = z[usable & np.isfinite(z)]
+        scores.append(np.mean(np.square(z)) if z.size else 0.0)
+    order = np.argsort(scores, kind="stable")
+    if scores[order[1]] > (1 + margin) * scores[order[0]]:
         return solutions[order[0]].copy(), True
     return labels.copy(), False

@@ -6,6 +6,7 @@ import pytest
 import naive
 from sklearn_mocap._kernels.boosting import (
     ensemble_scores,
+    feature_moments,
     feature_ranges,
     rejection_matrix,
     select_weak_classifiers,
@@ -35,6 +36,20 @@ def test_ranges_and_rejection_match_twin(axis):
     reject_n, evaluable_n = naive.rejection_matrix_naive(neg, pool.kinds, pool.tuples, lo, hi, axis)
     np.testing.assert_array_equal(evaluable, evaluable_n)
     np.testing.assert_array_equal(reject, reject_n)
+
+
+@pytest.mark.parametrize("axis", [0, 2])
+def test_moments_match_twin(axis):
+    rng = np.random.RandomState(10 + axis)
+    pool = build_feature_pool(5)
+    pos = _rows(rng, 50, 5, missing=0.3)
+    pos[:, 4] = np.nan  # marker 4 never present: its features have no value
+    mean, std = feature_moments(pos, pool.kinds, pool.tuples, axis)
+    mean_n, std_n = naive.feature_moments_naive(pos, pool.kinds, pool.tuples, axis)
+    np.testing.assert_array_equal(np.isnan(mean), np.isnan(mean_n))
+    assert np.isnan(mean).any() and not np.isnan(mean).all()
+    np.testing.assert_allclose(mean, mean_n, rtol=1e-10, atol=1e-9)
+    np.testing.assert_allclose(std, std_n, rtol=1e-9, atol=1e-9)
 
 
 @pytest.mark.parametrize("batch_size", [1, 7, 1000])

@@ -6,11 +6,12 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import naive
-from sklearn_mocap._kernels.boosting import feature_ranges
+from sklearn_mocap._kernels.boosting import feature_moments, feature_ranges
 from sklearn_mocap._kernels.completion import (
     SEARCH_FIXED_REJECTED,
     complete_batch,
     complete_batch_with_outliers,
+    occlusion_tie_break_batch,
     tie_break_batch,
 )
 from sklearn_mocap._kernels.forward import complete_batch_forward
@@ -302,6 +303,90 @@ def test_tie_break_agrees_with_its_twin(seed, n_decoys, n_missing, margin, max_s
         return
     want, want_broken = naive.tie_break_frame_naive(
         cloud, labels[0], solutions[0, : n_best[0]], kinds, tuples, lo, hi, 2, margin
+    )
+    assert broken[0] == want_broken
+    np.testing.assert_array_equal(chosen[0], want)
+
+
+def _occlusion_tie_break(frames, fixed, result, kinds, tuples, mean, std, margin, candidates=None):
+    labels, best, n_best, solutions, nodes, status = result
+    sizes = [len(f) for f in frames]
+    offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+    points = np.vstack(frames) if sum(sizes) else np.empty((0, 3))
+    mask = np.ones(len(points), np.bool_) if candidates is None else np.concatenate(candidates)
+    return occlusion_tie_break_batch(
+        points, offsets, mask, np.asarray(fixed, dtype=np.int64), labels, n_best, solutions, status == 0, kinds,
+        tuples, mean, std, 2, margin,
+    )
+
+
+def test_occlusion_tie_break_takes_the_most_typical_labeling_where_no_point_is_left_over():
+    rng = np.random.RandomState(8)
+    # No two distances alike (an isosceles triangle would tie with its own reflection).
+    template = np.array([[0.0, 0, 0], [300, 0, 0], [0, 500, 0], [100, 100, 400]])
+    pool = build_feature_pool(4)
+    distances = np.flatnonzero(pool.kinds == DISTANCE)
+    kinds, tuples = pool.kinds[distances].copy(), pool.tuples[distances].copy()
+    # Intervals that accept any three of the four markers on any three points (24 best labelings) ...
+    lo, hi = np.zeros(kinds.size), np.full(kinds.size, 1000.0)
+    # ... and training moments around the template: its own three markers are the most typical by far.
+    mean, std = feature_moments(template[None] + rng.normal(scale=2.0, size=(50, 4, 3)), kinds, tuples, 2)
+    order, check = np.arange(4, dtype=np.int64), np.arange(kinds.size, dtype=np.int64)
+    cloud = template[[0, 1, 2]] + rng.normal(scale=1.0, size=(3, 3))
+    none = -np.ones((1, 4))
+    result = _run([cloud], none, kinds, tuples, lo, hi, order, check, 3, 4, max_solutions=32)
+    assert result[1][0] == 3 and result[2][0] == 24 and (result[0] < 0).all()  # nothing agreed on
+    chosen, broken = _occlusion_tie_break([cloud], none, result, kinds, tuples, mean, std, 0.2)
+    assert broken[0] and chosen[0].tolist() == [0, 1, 2, -1]
+    np.testing.assert_array_equal(result[0], -1)  # the agreed labels are not overwritten
+    # A margin no runner-up clears: the agreed labels stay.
+    chosen, broken = _occlusion_tie_break([cloud], none, result, kinds, tuples, mean, std, 1e9)
+    assert not broken[0] and (chosen[0] < 0).all()
+    # Marker 0 fixed on its point (not a candidate): the other two points are still all placed.
+    fixed = np.array([[0, -1, -1, -1]])
+    candidates = [np.array([False, True, True])]
+    result = _run([cloud], fixed, kinds, tuples, lo, hi, order, check, 3, 4, max_solutions=32, candidates=candidates)
+    chosen, broken = _occlusion_tie_break([cloud], fixed, result, kinds, tuples, mean, std, 0.2, candidates)
+    assert broken[0] and chosen[0].tolist() == [0, 1, 2, -1]
+    # A fourth point that no check accepts is left over by every best labeling: no decision.
+    far = np.vstack([cloud, [1e5, 1e5, 1e5]])
+    result = _run([far], none, kinds, tuples, lo, hi, order, check, 3, 4, max_solutions=32)
+    assert result[1][0] == 3 and result[2][0] == 24
+    chosen, broken = _occlusion_tie_break([far], none, result, kinds, tuples, mean, std, 0.2)
+    assert not broken[0] and (chosen[0] < 0).all()
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 10_000), n_missing=st.integers(1, 2), n_fixed=st.integers(0, 1),
+       margin=st.sampled_from([0.0, 0.2, 2.0]), max_solutions=st.sampled_from([2, 8, 64]))
+def test_occlusion_tie_break_agrees_with_its_twin(seed, n_missing, n_fixed, margin, max_solutions):
+    rng = np.random.RandomState(seed)
+    n_markers = 5
+    template = rng.normal(scale=100.0, size=(n_markers, 3))
+    # Wide intervals, so that labelings of different markers tie.
+    kinds, tuples, lo, hi = _random_features(rng, n_markers, 12, template, 40.0)
+    mean, std = feature_moments(template[None] + rng.normal(scale=5.0, size=(40, n_markers, 3)), kinds, tuples, 2)
+    present = np.sort(rng.choice(n_markers, n_markers - n_missing, replace=False))
+    cloud = template[present] + rng.normal(scale=3.0, size=(present.size, 3))
+    if rng.rand() < 0.3:  # sometimes a point that may be left over
+        cloud = np.vstack([cloud, template[rng.randint(n_markers)] + rng.normal(scale=30.0, size=3)])
+    fixed = -np.ones((1, n_markers), dtype=np.int64)
+    candidates = np.ones(len(cloud), np.bool_)
+    if n_fixed:
+        fixed[0, present[0]] = 0
+        candidates[0] = False
+    order = rng.permutation(n_markers).astype(np.int64)
+    check_order = np.arange(kinds.size, dtype=np.int64)
+    result = _run([cloud], fixed, kinds, tuples, lo, hi, order, check_order, 2, n_markers,
+                  max_solutions=max_solutions, candidates=[candidates])
+    labels, best, n_best, solutions, _, status = result
+    chosen, broken = _occlusion_tie_break([cloud], fixed, result, kinds, tuples, mean, std, margin, [candidates])
+    if status[0] != 0 or n_best[0] > max_solutions:
+        assert not broken[0]
+        np.testing.assert_array_equal(chosen, labels)
+        return
+    want, want_broken = naive.occlusion_tie_break_frame_naive(
+        cloud, candidates, fixed[0], labels[0], solutions[0, : n_best[0]], kinds, tuples, mean, std, 2, margin
     )
     assert broken[0] == want_broken
     np.testing.assert_array_equal(chosen[0], want)

@@ -371,6 +371,36 @@ def test_a_point_of_another_marker_set_next_to_a_marker_is_decided_by_fit(solver
     assert not result.tie_broken[result.n_best > 2].any() and result.tie_broken.any()
 
 
+def test_labelings_of_different_markers_that_place_every_point_are_decided_by_the_training_frames(solver, people,
+                                                                                                 split):
+    """``occlusion_tie_break_margin``: of equally large labelings that occlude different markers, the most typical labels."""
+    import copy
+
+    _, test = split
+    arrays = occlude(people.marker_arrays[test][::4], 4, random_state=2)
+    frames, truth = markers_to_frames(arrays, random_state=3)
+    search = dict(max_solutions=64, forward_fallback=True, forward_node_budget=10**6)
+    plain = copy.deepcopy(solver).set_params(**search)
+    decided = copy.deepcopy(solver).set_params(**search, occlusion_tie_break_margin=0.2)
+    assert solver.check_mean_.shape == solver.check_std_.shape == solver.verifier_.feature_kinds_.shape
+
+    def counts(labels):
+        right = sum(int(((lab >= 0) & (lab == t)).sum()) for lab, t in zip(labels, truth))
+        wrong = sum(int(((lab >= 0) & (lab != t)).sum()) for lab, t in zip(labels, truth))
+        return right, wrong
+
+    agreed, chosen = plain.complete(frames, max_occluded=15), decided.complete(frames, max_occluded=15)
+    (right_agreed, wrong_agreed), (right_chosen, wrong_chosen) = counts(agreed), counts(chosen)
+    assert right_chosen > 1.5 * right_agreed and wrong_agreed == 0  # ties were half the markers here
+    assert wrong_chosen <= 0.01 * right_chosen
+    for first, second in zip(agreed, chosen):
+        np.testing.assert_array_equal(second[first >= 0], first[first >= 0])  # what all agreed on stands
+    # A point no check accepts is left over by every best labeling: the ties are no longer decided.
+    far = [np.vstack([f, [1e5, 1e5, 1e5]]) for f in frames]
+    for got, want in zip(decided.complete(far, max_occluded=15), agreed):
+        np.testing.assert_array_equal(got, np.r_[want, -1])
+
+
 def test_a_true_labeling_just_outside_an_interval_is_found_by_the_relaxed_search(solver, held_out):
     """``relaxed_margin``: a check that rejects the truth by a hair leaves markers unlabeled; the relaxed search adds them."""
     import copy
@@ -418,7 +448,7 @@ def test_a_solver_saved_before_its_newer_parameters_loads_with_their_old_behavio
     frames, _ = held_out
     state = solver.__getstate__()
     for name in ("forward_fallback", "forward_node_budget", "tie_break_margin", "scale_augmentation", "relaxed_margin",
-                 "relaxed_outlier_margin"):
+                 "relaxed_outlier_margin", "occlusion_tie_break_margin", "check_mean_", "check_std_"):
         del state[name]
     old = PartialSolver.__new__(PartialSolver)
     old.__setstate__(state)
@@ -426,7 +456,12 @@ def test_a_solver_saved_before_its_newer_parameters_loads_with_their_old_behavio
     assert params["tie_break_margin"] is None and params["forward_fallback"] is False
     assert params["scale_augmentation"] is None and params["forward_node_budget"] is None
     assert params["relaxed_margin"] is None and params["relaxed_outlier_margin"] is None
+    assert params["occlusion_tie_break_margin"] is None
     clone(old)
+    for got, want in zip(old.complete(frames), solver.complete(frames)):
+        np.testing.assert_array_equal(got, want)
+    # Without the checks' training moments the margin has nothing to weigh: no tie is decided that way.
+    old.set_params(occlusion_tie_break_margin=0.2)
     for got, want in zip(old.complete(frames), solver.complete(frames)):
         np.testing.assert_array_equal(got, want)
 

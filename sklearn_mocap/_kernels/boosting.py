@@ -6,6 +6,8 @@ permuted labelings that would be gigabytes. Instead
 
 * :func:`feature_ranges` streams over the positives and keeps per-feature
   min / max (the interval of Eq. 1 before the tolerance is added);
+  :func:`feature_moments` likewise keeps their mean and standard deviation
+  (how the completion solver weighs labelings that tie);
 * :func:`rejection_matrix` evaluates each negative against the intervals and
   stores one byte per (negative, feature): 1 if the weak classifier rejects it;
 * :func:`select_weak_classifiers` runs the paper's selection (Sec. 3.3) on that
@@ -68,6 +70,45 @@ def feature_ranges(marker_points, kinds, tuples, axis):
         upper[f] = hi
         count[f] = c
     return lower, upper, count
+
+
+@njit(parallel=True, cache=True)
+def feature_moments(marker_points, kinds, tuples, axis):
+    """Per-feature mean and standard deviation of the finite values over the rows.
+
+    Two passes per feature (mean, then the squared deviations from it), so
+    a feature far from zero (a height in millimetres) keeps its precision.
+
+    Returns
+    -------
+    mean, std : ndarray of shape (n_features,)
+        NaN for a feature no row can evaluate; ``std`` is the population
+        standard deviation (``ddof=0``), 0 for a single value.
+    """
+    n_rows = marker_points.shape[0]
+    n_features = kinds.shape[0]
+    mean = np.full(n_features, np.nan)
+    std = np.full(n_features, np.nan)
+    for f in prange(n_features):  # one feature per thread, as in feature_ranges
+        t = tuples[f]
+        total = 0.0
+        c = 0
+        for r in range(n_rows):
+            v = feature_value(kinds[f], marker_points[r], t[0], t[1], t[2], t[3], axis)
+            if np.isfinite(v):
+                total += v
+                c += 1
+        if c == 0:
+            continue
+        m = total / c
+        squares = 0.0
+        for r in range(n_rows):
+            v = feature_value(kinds[f], marker_points[r], t[0], t[1], t[2], t[3], axis)
+            if np.isfinite(v):
+                squares += (v - m) * (v - m)
+        mean[f] = m
+        std[f] = np.sqrt(squares / c)
+    return mean, std
 
 
 @njit(parallel=True, cache=True)

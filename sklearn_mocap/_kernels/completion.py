@@ -43,7 +43,10 @@ ones): the solver does that, not this kernel.
 markers with different points (in a real capture, a marker of another set a
 few centimetres from a model marker): the one whose feature values lie
 nearest the centres of the verifier's intervals, where it is nearer than
-every other by a margin.
+every other by a margin. :func:`occlusion_tie_break_batch` decides between
+best labelings that label different markers (one declares occluded a marker
+that another labels) where they place every point of the cloud: the one
+whose checks are most typical of the training frames, by a relative margin.
 """
 
 import numpy as np
@@ -524,6 +527,120 @@ def tie_break_batch(points, offsets, labels, n_best, solutions, done, kinds, tup
             elif score < runner_up:
                 runner_up = score
         if runner_up - lowest > margin:
+            for m in range(n_markers):
+                out[i, m] = solutions[i, chosen, m]
+            broken[i] = True
+    return out, broken
+
+
+@njit(cache=True)
+def _mean_deviation(cloud, labeling, kinds, tuples, mean, std, axis):
+    """Mean over the checks of a labeling of ``((value - mean) / std)**2``: how typical of the training frames it is.
+
+    Checks over an unassigned marker, and features without spread, are left
+    out; a mean, not a sum, so that labelings that check different markers
+    compare. 0 when no check applies.
+    """
+    total = 0.0
+    n_checks = 0
+    for f in range(kinds.shape[0]):
+        if not (std[f] > 0.0 and np.isfinite(mean[f])):
+            continue
+        t0, t1, t2, t3 = tuples[f, 0], tuples[f, 1], tuples[f, 2], tuples[f, 3]
+        p0 = labeling[t0]
+        p1 = labeling[t1]
+        p2 = labeling[t2] if t2 >= 0 else -1
+        p3 = labeling[t3] if t3 >= 0 else -1
+        if p0 < 0 or p1 < 0 or (t2 >= 0 and p2 < 0) or (t3 >= 0 and p3 < 0):
+            continue
+        value = feature_value(kinds[f], cloud, p0, p1, p2, p3, axis)
+        if np.isfinite(value):
+            z = (value - mean[f]) / std[f]
+            total += z * z
+            n_checks += 1
+    return total / n_checks if n_checks > 0 else 0.0
+
+
+@njit(parallel=True, cache=True)
+def occlusion_tie_break_batch(points, offsets, candidates, fixed, labels, n_best, solutions, done, kinds, tuples, mean,
+                              std, axis, margin):
+    """Where a frame's best labelings label different markers and place every point, take the most typical by ``margin``.
+
+    The frames :func:`tie_break_batch` leaves: best labelings (at least two,
+    all stored, search finished) of which one declares occluded a marker
+    that another labels. Only a frame whose best labelings each place every
+    point they may use (``candidates`` not ``fixed``) qualifies: the tie is
+    then only about which marker each point is. (Where points are left
+    over, one may be a marker of another set standing in for a model
+    marker, which the training frames cannot weigh.) Each labeling is scored
+    by :func:`_mean_deviation` against the training ``mean`` and ``std`` of
+    every check; if the runner-up's score exceeds ``(1 + margin)`` times the
+    lowest, the lowest gives the frame's labels.
+
+    Parameters
+    ----------
+    points, offsets : ndarray
+        CSR frames, as searched.
+    candidates : ndarray of shape (n_points,), bool
+        The points the search could assign.
+    fixed : ndarray of shape (n_frames, n_markers), int64
+        The labels it started from (``-1`` for none).
+    labels, n_best, solutions, done
+        As for :func:`tie_break_batch`.
+    kinds, tuples : ndarray
+        The verifier's selected weak classifiers.
+    mean, std : ndarray of shape (n_features,)
+        Their values over the training frames
+        (:func:`~sklearn_mocap._kernels.boosting.feature_moments`).
+    axis : int
+    margin : float
+        Least relative excess of the runner-up's score over the lowest.
+
+    Returns
+    -------
+    labels : ndarray of shape (n_frames, n_markers), int64
+        A new array: the agreed labels, or the chosen labeling.
+    broken : ndarray of shape (n_frames,), bool
+        Frames whose labels are a chosen labeling.
+    """
+    n_frames = labels.shape[0]
+    n_markers = labels.shape[1]
+    out = labels.copy()
+    broken = np.zeros(n_frames, dtype=np.bool_)
+    for i in prange(n_frames):
+        k = n_best[i]
+        if not done[i] or k < 2 or k > solutions.shape[1]:
+            continue
+        same_markers = True
+        for s in range(1, k):
+            for m in range(n_markers):
+                if (solutions[i, s, m] >= 0) != (solutions[i, 0, m] >= 0):
+                    same_markers = False
+        if same_markers:
+            continue
+        n_placed = 0
+        for m in range(n_markers):
+            if solutions[i, 0, m] >= 0 and fixed[i, m] < 0:
+                n_placed += 1
+        n_candidates = 0
+        for p in range(offsets[i], offsets[i + 1]):
+            if candidates[p]:
+                n_candidates += 1
+        if n_placed < n_candidates:
+            continue
+        cloud = points[offsets[i] : offsets[i + 1]]
+        lowest = np.inf
+        runner_up = np.inf
+        chosen = -1
+        for s in range(k):
+            score = _mean_deviation(cloud, solutions[i, s], kinds, tuples, mean, std, axis)
+            if score < lowest:
+                runner_up = lowest
+                lowest = score
+                chosen = s
+            elif score < runner_up:
+                runner_up = score
+        if runner_up > (1.0 + margin) * lowest:
             for m in range(n_markers):
                 out[i, m] = solutions[i, chosen, m]
             broken[i] = True
