@@ -1286,7 +1286,9 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         such check are the best ones, and a marker is labeled where all of
         them give it the same point (the labeling matrix's rule within one
         search), or, with ``tie_break_margin``, by the best-fitting of them
-        where they label the same markers. ``fixed`` labels are kept: their markers keep their points
+        where they label the same markers (with
+        ``occlusion_tie_break_margin``, by the most typical of them where
+        they label different markers and place every point). ``fixed`` labels are kept: their markers keep their points
         and no other marker takes those points. With ``relaxed_margin``,
         the markers and points left open are searched once more with wider
         intervals, and what that search places is added.

@@ -287,9 +287,11 @@ def test_completion_on_real_people_not_trained_on(gait_mcgill):
     """Raw clouds and 4-occlusion frames of two real people the fit never saw.
 
     Five people's straight walks (every other frame) with their other
-    recorded points, a small search. Measured (seeds 0 and 1): raw clouds
-    FA 0.00 / 0.09 %, recall 16 / 56 %; 4 occlusions FA 0.25 / 1.11 %,
-    recall 80 / 67 %, where this small ensemble alone labels under 1 %.
+    recorded points, a small search. Measured (seed 0, 134 frames each,
+    2026-12-18): raw clouds FA 0.00 %, recall 81 %; 4 occlusions FA 0.00 %,
+    recall 83.8 % (82.4 % without the tie break between labelings of
+    different markers: it adds 20 labels, all right), where this small
+    ensemble alone labels under 1 %.
     """
     from sklearn_mocap.datasets import load_gait
 
@@ -311,3 +313,19 @@ def test_completion_on_real_people_not_trained_on(gait_mcgill):
         assert [len(lab) for lab in labels] == [len(f) for f in frames]
         assert false_assignment_rate(truth, labels) < 0.02
         assert present_recall(truth, labels) > least_recall
+    # The tie break between labelings of different markers that place every point: more of the occluded
+    # frames' markers, the added labels nearly all right; the raw clouds always leave points over.
+    solver = labeler.completion_
+    for frames, truth, gain in ((occluded, occluded_truth, 0.005), (raw, raw_truth, None)):
+        decided = labeler.predict(frames)
+        solver.set_params(occlusion_tie_break_margin=None)
+        agreed = labeler.predict(frames)
+        solver.set_params(occlusion_tie_break_margin=0.2)
+        if gain is None:
+            for got, want in zip(decided, agreed):
+                np.testing.assert_array_equal(got, want)
+            continue
+        added = sum(int(((d >= 0) & (a < 0)).sum()) for d, a in zip(decided, agreed))
+        added_right = sum(int(((d >= 0) & (a < 0) & (d == t)).sum()) for d, a, t in zip(decided, agreed, truth))
+        assert present_recall(truth, decided) > present_recall(truth, agreed) + gain
+        assert added_right >= 0.95 * added
