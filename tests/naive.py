@@ -248,6 +248,15 @@ def complete_frame_naive(cloud, candidates, fixed, kinds, tuples, lower, upper, 
     return labels, top, len(best)
 
 
+def _squared_deviations(cloud, labeling, kinds, tuples, axis, centre, scale, usable):
+    """``((value - centre) / scale)**2`` of the ``usable`` checks a labeling of ``cloud`` can evaluate."""
+    rows = np.full((1, labeling.size, 3), np.nan)
+    rows[0, labeling >= 0] = cloud[labeling[labeling >= 0]]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        z = (evaluate_features_naive(rows, kinds, tuples, axis)[0] - centre) / scale
+    return np.square(z[usable & np.isfinite(z)])
+
+
 def tie_break_frame_naive(cloud, labels, solutions, kinds, tuples, lower, upper, axis, margin):
     """Twin of ``tie_break_batch`` for one finished frame whose ``solutions`` are all its best labelings.
 
@@ -258,13 +267,8 @@ def tie_break_frame_naive(cloud, labels, solutions, kinds, tuples, lower, upper,
         return labels.copy(), False
     centre, half = (upper + lower) / 2, (upper - lower) / 2
     usable = (half > 0) & np.isfinite(half)
-    scores = []
-    for labeling in solutions:
-        rows = np.full((1, labeling.size, 3), np.nan)
-        rows[0, labeling >= 0] = cloud[labeling[labeling >= 0]]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            z = (evaluate_features_naive(rows, kinds, tuples, axis)[0] - centre) / half
-        scores.append(np.sum(np.square(z[usable & np.isfinite(z)])))
+    scores = [np.sum(_squared_deviations(cloud, labeling, kinds, tuples, axis, centre, half, usable))
+              for labeling in solutions]
     order = np.argsort(scores, kind="stable")
     if scores[order[1]] - scores[order[0]] > margin:
         return solutions[order[0]].copy(), True
@@ -284,12 +288,8 @@ def occlusion_tie_break_frame_naive(cloud, candidates, fixed, labels, solutions,
     usable = (std > 0) & np.isfinite(mean)
     scores = []
     for labeling in solutions:
-        rows = np.full((1, labeling.size, 3), np.nan)
-        rows[0, labeling >= 0] = cloud[labeling[labeling >= 0]]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            z = (evaluate_features_naive(rows, kinds, tuples, axis)[0] - mean) / std
-        z = z[usable & np.isfinite(z)]
-        scores.append(np.mean(np.square(z)) if z.size else 0.0)
+        squares = _squared_deviations(cloud, labeling, kinds, tuples, axis, mean, std, usable)
+        scores.append(np.mean(squares) if squares.size else 0.0)
     order = np.argsort(scores, kind="stable")
     if scores[order[1]] > (1 + margin) * scores[order[0]]:
         return solutions[order[0]].copy(), True

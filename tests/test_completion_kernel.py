@@ -44,13 +44,19 @@ def _all_features_around(rng, template, scale, n_copies=30):
 KERNELS = pytest.mark.parametrize("kernel", [complete_batch, complete_batch_forward], ids=["fixed-order", "forward"])
 
 
-def _run(frames, fixed, kinds, tuples, lo, hi, order, check_order, min_markers, max_occluded, budget=10**7,
-         candidates=None, kernel=complete_batch, max_solutions=4, outliers=()):
-    """One kernel call over ``frames``; ``outliers``: ``(outer_lo, outer_hi, max_outliers)`` for ``complete_batch_with_outliers``."""
+def _csr(frames, candidates=None):
+    """CSR points and offsets of ``frames``, and the candidate mask (every point unless given per frame)."""
     sizes = [len(f) for f in frames]
     offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
     points = np.vstack(frames) if sum(sizes) else np.empty((0, 3))
     mask = np.ones(len(points), np.bool_) if candidates is None else np.concatenate(candidates)
+    return points, offsets, mask
+
+
+def _run(frames, fixed, kinds, tuples, lo, hi, order, check_order, min_markers, max_occluded, budget=10**7,
+         candidates=None, kernel=complete_batch, max_solutions=4, outliers=()):
+    """One kernel call over ``frames``; ``outliers``: ``(outer_lo, outer_hi, max_outliers)`` for ``complete_batch_with_outliers``."""
+    points, offsets, mask = _csr(frames, candidates)
     return kernel(
         points, offsets, mask, np.asarray(fixed, dtype=np.int64), order, check_order, kinds, tuples, lo, hi, 2,
         min_markers, max_occluded, budget, max_solutions, *outliers,
@@ -252,9 +258,7 @@ def test_the_kernels_agree_on_larger_clouds(seed, n_extra, n_missing):
 
 def _tie_break(frames, result, kinds, tuples, lo, hi, margin):
     labels, best, n_best, solutions, nodes, status = result
-    sizes = [len(f) for f in frames]
-    offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
-    points = np.vstack(frames) if sum(sizes) else np.empty((0, 3))
+    points, offsets, _ = _csr(frames)
     return tie_break_batch(points, offsets, labels, n_best, solutions, status == 0, kinds, tuples, lo, hi, 2, margin)
 
 
@@ -310,10 +314,7 @@ def test_tie_break_agrees_with_its_twin(seed, n_decoys, n_missing, margin, max_s
 
 def _occlusion_tie_break(frames, fixed, result, kinds, tuples, mean, std, margin, candidates=None):
     labels, best, n_best, solutions, nodes, status = result
-    sizes = [len(f) for f in frames]
-    offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
-    points = np.vstack(frames) if sum(sizes) else np.empty((0, 3))
-    mask = np.ones(len(points), np.bool_) if candidates is None else np.concatenate(candidates)
+    points, offsets, mask = _csr(frames, candidates)
     return occlusion_tie_break_batch(
         points, offsets, mask, np.asarray(fixed, dtype=np.int64), labels, n_best, solutions, status == 0, kinds,
         tuples, mean, std, 2, margin,

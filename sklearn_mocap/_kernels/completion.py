@@ -439,16 +439,16 @@ def complete_batch_with_outliers(
 
 
 @njit(cache=True)
-def _interval_deviation(cloud, labeling, kinds, tuples, lower, upper, axis):
-    """Sum over the checks of a labeling of ``((value - centre) / half-width)**2``: how deep inside its intervals it lies.
+def _deviation(cloud, labeling, kinds, tuples, centre, scale, axis):
+    """Sum over the checks of a labeling of ``((value - centre) / scale)**2``, and how many checks it took.
 
-    Checks over an unassigned marker, and degenerate or unbounded intervals,
-    are left out.
+    Checks over an unassigned marker, and checks without a positive finite
+    ``scale``, are left out.
     """
     total = 0.0
+    n_checks = 0
     for f in range(kinds.shape[0]):
-        half = 0.5 * (upper[f] - lower[f])
-        if not (half > 0.0 and half < np.inf):
+        if not (scale[f] > 0.0 and scale[f] < np.inf and np.isfinite(centre[f])):
             continue
         t0, t1, t2, t3 = tuples[f, 0], tuples[f, 1], tuples[f, 2], tuples[f, 3]
         p0 = labeling[t0]
@@ -459,9 +459,56 @@ def _interval_deviation(cloud, labeling, kinds, tuples, lower, upper, axis):
             continue
         value = feature_value(kinds[f], cloud, p0, p1, p2, p3, axis)
         if np.isfinite(value):
-            z = (value - 0.5 * (upper[f] + lower[f])) / half
+            z = (value - centre[f]) / scale[f]
             total += z * z
-    return total
+            n_checks += 1
+    return total, n_checks
+
+
+@njit(cache=True, inline="always")
+def _all_known(done, n_best, solutions, i):
+    """Frame ``i``'s search finished with at least two best labelings, every one of them stored."""
+    return done[i] and n_best[i] >= 2 and n_best[i] <= solutions.shape[1]
+
+
+@njit(cache=True)
+def _same_markers(solutions, i, k):
+    """The first ``k`` stored labelings of frame ``i`` assign the same markers (to whichever points)."""
+    for s in range(1, k):
+        for m in range(solutions.shape[2]):
+            if (solutions[i, s, m] >= 0) != (solutions[i, 0, m] >= 0):
+                return False
+    return True
+
+
+@njit(cache=True)
+def _decide(out, broken, i, cloud, solutions, k, kinds, tuples, centre, scale, axis, margin, relative):
+    """Score frame ``i``'s ``k`` best labelings by :func:`_deviation`; where the lowest wins by ``margin``, take it.
+
+    ``relative=False``: the score is the sum, and the lowest must be below
+    the runner-up by more than ``margin``. ``relative=True``: the mean over
+    the checks (labelings of different markers check different features),
+    and the runner-up must exceed ``(1 + margin)`` times the lowest.
+    """
+    lowest = np.inf
+    runner_up = np.inf
+    chosen = -1
+    for s in range(k):
+        total, n_checks = _deviation(cloud, solutions[i, s], kinds, tuples, centre, scale, axis)
+        score = total
+        if relative:
+            score = total / n_checks if n_checks > 0 else 0.0
+        if score < lowest:
+            runner_up = lowest
+            lowest = score
+            chosen = s
+        elif score < runner_up:
+            runner_up = score
+    wins = runner_up > (1.0 + margin) * lowest if relative else runner_up - lowest > margin
+    if wins:
+        for m in range(out.shape[1]):
+            out[i, m] = solutions[i, chosen, m]
+        broken[i] = True
 
 
 @njit(parallel=True, cache=True)
@@ -471,7 +518,8 @@ def tie_break_batch(points, offsets, labels, n_best, solutions, done, kinds, tup
     A frame qualifies when its search finished (``done``) with at least two
     best labelings, all of them stored (``n_best <= solutions.shape[1]``), and they all assign the same
     markers (they differ only in which point is which). Each is scored by
-    :func:`_interval_deviation`; if the lowest score is below every other by
+    the sum over its checks of ``((value - centre) / half-width)**2`` of their
+    intervals (:func:`_deviation`); if the lowest score is below every other by
     more than ``margin``, that labeling replaces the frame's agreed labels.
     Frames with a single best labeling, or whose best labelings label
     different markers (one says a marker is occluded, another labels it),
@@ -499,66 +547,15 @@ def tie_break_batch(points, offsets, labels, n_best, solutions, done, kinds, tup
     broken : ndarray of shape (n_frames,), bool
         Frames whose labels are a chosen labeling.
     """
-    n_frames = labels.shape[0]
-    n_markers = labels.shape[1]
     out = labels.copy()
-    broken = np.zeros(n_frames, dtype=np.bool_)
-    for i in prange(n_frames):
-        k = n_best[i]
-        if not done[i] or k < 2 or k > solutions.shape[1]:
-            continue
-        same_markers = True
-        for s in range(1, k):
-            for m in range(n_markers):
-                if (solutions[i, s, m] >= 0) != (solutions[i, 0, m] >= 0):
-                    same_markers = False
-        if not same_markers:
-            continue
-        cloud = points[offsets[i] : offsets[i + 1]]
-        lowest = np.inf
-        runner_up = np.inf
-        chosen = -1
-        for s in range(k):
-            score = _interval_deviation(cloud, solutions[i, s], kinds, tuples, lower, upper, axis)
-            if score < lowest:
-                runner_up = lowest
-                lowest = score
-                chosen = s
-            elif score < runner_up:
-                runner_up = score
-        if runner_up - lowest > margin:
-            for m in range(n_markers):
-                out[i, m] = solutions[i, chosen, m]
-            broken[i] = True
+    broken = np.zeros(labels.shape[0], dtype=np.bool_)
+    centre = 0.5 * (upper + lower)
+    half = 0.5 * (upper - lower)
+    for i in prange(labels.shape[0]):
+        if _all_known(done, n_best, solutions, i) and _same_markers(solutions, i, n_best[i]):
+            cloud = points[offsets[i] : offsets[i + 1]]
+            _decide(out, broken, i, cloud, solutions, n_best[i], kinds, tuples, centre, half, axis, margin, False)
     return out, broken
-
-
-@njit(cache=True)
-def _mean_deviation(cloud, labeling, kinds, tuples, mean, std, axis):
-    """Mean over the checks of a labeling of ``((value - mean) / std)**2``: how typical of the training frames it is.
-
-    Checks over an unassigned marker, and features without spread, are left
-    out; a mean, not a sum, so that labelings that check different markers
-    compare. 0 when no check applies.
-    """
-    total = 0.0
-    n_checks = 0
-    for f in range(kinds.shape[0]):
-        if not (std[f] > 0.0 and np.isfinite(mean[f])):
-            continue
-        t0, t1, t2, t3 = tuples[f, 0], tuples[f, 1], tuples[f, 2], tuples[f, 3]
-        p0 = labeling[t0]
-        p1 = labeling[t1]
-        p2 = labeling[t2] if t2 >= 0 else -1
-        p3 = labeling[t3] if t3 >= 0 else -1
-        if p0 < 0 or p1 < 0 or (t2 >= 0 and p2 < 0) or (t3 >= 0 and p3 < 0):
-            continue
-        value = feature_value(kinds[f], cloud, p0, p1, p2, p3, axis)
-        if np.isfinite(value):
-            z = (value - mean[f]) / std[f]
-            total += z * z
-            n_checks += 1
-    return total / n_checks if n_checks > 0 else 0.0
 
 
 @njit(parallel=True, cache=True)
@@ -573,9 +570,10 @@ def occlusion_tie_break_batch(points, offsets, candidates, fixed, labels, n_best
     then only about which marker each point is. (Where points are left
     over, one may be a marker of another set standing in for a model
     marker, which the training frames cannot weigh.) Each labeling is scored
-    by :func:`_mean_deviation` against the training ``mean`` and ``std`` of
-    every check; if the runner-up's score exceeds ``(1 + margin)`` times the
-    lowest, the lowest gives the frame's labels.
+    by the mean over its checks of ``((value - mean) / std)**2`` with the
+    training ``mean`` and ``std`` of every check (:func:`_deviation`); if
+    the runner-up's score exceeds ``(1 + margin)`` times the lowest, the
+    lowest gives the frame's labels.
 
     Parameters
     ----------
@@ -603,45 +601,21 @@ def occlusion_tie_break_batch(points, offsets, candidates, fixed, labels, n_best
     broken : ndarray of shape (n_frames,), bool
         Frames whose labels are a chosen labeling.
     """
-    n_frames = labels.shape[0]
-    n_markers = labels.shape[1]
     out = labels.copy()
-    broken = np.zeros(n_frames, dtype=np.bool_)
-    for i in prange(n_frames):
-        k = n_best[i]
-        if not done[i] or k < 2 or k > solutions.shape[1]:
+    broken = np.zeros(labels.shape[0], dtype=np.bool_)
+    for i in prange(labels.shape[0]):
+        if not _all_known(done, n_best, solutions, i) or _same_markers(solutions, i, n_best[i]):
             continue
-        same_markers = True
-        for s in range(1, k):
-            for m in range(n_markers):
-                if (solutions[i, s, m] >= 0) != (solutions[i, 0, m] >= 0):
-                    same_markers = False
-        if same_markers:
-            continue
+        # Every point the search could use placed (the best labelings all place as many).
         n_placed = 0
-        for m in range(n_markers):
+        for m in range(labels.shape[1]):
             if solutions[i, 0, m] >= 0 and fixed[i, m] < 0:
                 n_placed += 1
         n_candidates = 0
         for p in range(offsets[i], offsets[i + 1]):
             if candidates[p]:
                 n_candidates += 1
-        if n_placed < n_candidates:
-            continue
-        cloud = points[offsets[i] : offsets[i + 1]]
-        lowest = np.inf
-        runner_up = np.inf
-        chosen = -1
-        for s in range(k):
-            score = _mean_deviation(cloud, solutions[i, s], kinds, tuples, mean, std, axis)
-            if score < lowest:
-                runner_up = lowest
-                lowest = score
-                chosen = s
-            elif score < runner_up:
-                runner_up = score
-        if runner_up > (1.0 + margin) * lowest:
-            for m in range(n_markers):
-                out[i, m] = solutions[i, chosen, m]
-            broken[i] = True
+        if n_placed == n_candidates:
+            cloud = points[offsets[i] : offsets[i + 1]]
+            _decide(out, broken, i, cloud, solutions, n_best[i], kinds, tuples, mean, std, axis, margin, True)
     return out, broken
