@@ -1136,7 +1136,6 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         """
         if forward_fallback is None:
             forward_fallback = self.forward_fallback
-        margin = self.tie_break_margin if tie_break else None
         v = self.verifier_
         n = self.subset_.size
         limit = max(int(self.max_occluded), 0) if max_occluded is None else int(max_occluded)
@@ -1169,54 +1168,58 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
                 labels[redo], best[redo], n_best[redo], solutions[redo] = again[:4]
                 nodes[redo] += again[4]
                 status[redo] = again[5]
-            labels, tie_broken = self._tie_break(points, offsets, labels, n_best, solutions, status == SEARCH_DONE,
-                                                 v.feature_lower_, v.feature_upper_, margin)
+            tie_broken = np.zeros(len(labels), dtype=np.bool_)
             if tie_break:
-                labels, occlusion_broken = self._occlusion_tie_break(
-                    points, offsets, mask, fixed, labels, n_best, solutions, status == SEARCH_DONE
+                labels, tie_broken = self._break_ties(
+                    points, offsets, mask, fixed, labels, n_best, solutions, status == SEARCH_DONE,
+                    v.feature_lower_, v.feature_upper_,
                 )
-                tie_broken |= occlusion_broken
             relaxed = np.zeros(len(labels), dtype=np.bool_)
             if relax and self.relaxed_margin is not None:
                 labels, relaxed = self._extend_relaxed(
-                    points, offsets, mask, labels, status == SEARCH_DONE, search, budget, n_solutions, margin
+                    points, offsets, mask, labels, status == SEARCH_DONE, search, budget, n_solutions, tie_break
                 )
         return CompletionResult(
             labels, best, n_best, solutions, nodes, status == SEARCH_BUDGET_EXCEEDED, status == SEARCH_FIXED_REJECTED,
             tie_broken, relaxed,
         )
 
-    def _tie_break(self, points, offsets, labels, n_best, solutions, done, lower, upper, margin):
-        """``tie_break_batch`` over the verifier's checks with intervals ``lower``, ``upper`` (no tie break without ``margin``)."""
-        if margin is None:
-            return labels, np.zeros(len(labels), dtype=np.bool_)
-        v = self.verifier_
-        return tie_break_batch(
-            points, offsets, labels, n_best, solutions, done, v.feature_kinds_, v.feature_markers_, lower, upper,
-            v.vertical_axis_, float(margin),
-        )
+    def _break_ties(self, points, offsets, candidates, fixed, labels, n_best, solutions, done, lower, upper):
+        """The tie breaks the parameters ask for, over a search's best labelings; returns the labels and the frames decided.
 
-    def _occlusion_tie_break(self, points, offsets, candidates, fixed, labels, n_best, solutions, done):
-        """``occlusion_tie_break_batch`` with the training moments of the checks (none without the margin)."""
+        ``tie_break_margin``: labelings of the same markers, by the verifier's
+        intervals ``lower``, ``upper`` (those the search used);
+        ``occlusion_tie_break_margin``: labelings of different markers that
+        place every ``candidates`` point, by the checks' training moments (a
+        solver without them, saved before they existed, skips it).
+        """
+        v = self.verifier_
+        broken = np.zeros(len(labels), dtype=np.bool_)
+        if self.tie_break_margin is not None:
+            labels, broken = tie_break_batch(
+                points, offsets, labels, n_best, solutions, done, v.feature_kinds_, v.feature_markers_, lower, upper,
+                v.vertical_axis_, float(self.tie_break_margin),
+            )
         mean = getattr(self, "check_mean_", None)
-        if self.occlusion_tie_break_margin is None or mean is None:
-            return labels, np.zeros(len(labels), dtype=np.bool_)
-        v = self.verifier_
-        return occlusion_tie_break_batch(
-            points, offsets, np.ascontiguousarray(candidates), np.ascontiguousarray(fixed), labels, n_best, solutions,
-            done, v.feature_kinds_, v.feature_markers_, mean, self.check_std_, v.vertical_axis_,
-            float(self.occlusion_tie_break_margin),
-        )
+        if self.occlusion_tie_break_margin is not None and mean is not None:
+            labels, occlusion_broken = occlusion_tie_break_batch(
+                points, offsets, np.ascontiguousarray(candidates), np.ascontiguousarray(fixed), labels, n_best,
+                solutions, done, v.feature_kinds_, v.feature_markers_, mean, self.check_std_, v.vertical_axis_,
+                float(self.occlusion_tie_break_margin),
+            )
+            broken |= occlusion_broken
+        return labels, broken
 
-    def _extend_relaxed(self, points, offsets, mask, labels, done, search, budget, n_solutions, tie_margin):
+    def _extend_relaxed(self, points, offsets, mask, labels, done, search, budget, n_solutions, tie_break):
         """The relaxed search: frames left with markers and points unassigned, searched again from their labels.
 
         The labels found so far stay fixed, every interval is widened on both
         sides by ``relaxed_margin`` times its width (with
         ``relaxed_outlier_margin``, one check of a labeling may miss by up to
         that margin instead), and what this search adds joins them (a frame
-        it gives up keeps its labels). Returns the labels and which frames
-        it extended.
+        it gives up keeps its labels; with ``tie_break``, its ties are broken
+        as the first search's). Returns the labels and which frames it
+        extended.
         """
         n_frames, n = labels.shape
         point_frame = np.repeat(np.arange(n_frames), np.diff(offsets))
@@ -1242,11 +1245,11 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
             sub_points, sub_offsets, np.ascontiguousarray(free[take]), labels[redo], *wide, budget, n_solutions,
             outer_lower, outer_upper, int(outliers),
         )
-        found, _ = self._tie_break(sub_points, sub_offsets, found, n_best, solutions, status == SEARCH_DONE,
-                                   lower, upper, tie_margin)
-        found, _ = self._occlusion_tie_break(
-            sub_points, sub_offsets, free[take], labels[redo], found, n_best, solutions, status == SEARCH_DONE
-        )
+        if tie_break:
+            found, _ = self._break_ties(
+                sub_points, sub_offsets, free[take], labels[redo], found, n_best, solutions, status == SEARCH_DONE,
+                lower, upper,
+            )
         keep = status == SEARCH_DONE
         relaxed[redo] = keep & ((found >= 0).sum(axis=1) > (labels[redo] >= 0).sum(axis=1))
         labels = labels.copy()
