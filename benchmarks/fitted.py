@@ -37,8 +37,9 @@ DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn
 #: ``completion_hit_rates_``; older labelers load with completion_mode='fixed';
 #: 7: the completion solver's relaxed search, which changes them too;
 #: 8: its one outlier check, likewise; 9: its tie break between labelings of
-#: different markers, which needs the checks' training moments).
-_FORMAT_VERSION = 9
+#: different markers, which needs the checks' training moments; 10: its
+#: placement augmentation).
+_FORMAT_VERSION = 10
 
 
 def training_clutter(data, index):

@@ -61,6 +61,10 @@ _COMPLETION_TIE_BREAK = 1.0
 #: The sizes of people it also learns from (``PartialSolver.scale_augmentation``):
 #: nine training people do not span the sizes of the next ones.
 _COMPLETION_SCALES = (0.95, 1.05)
+#: The placements of the thigh and tibia markers it also learns from
+#: (``PartialSolver.placement_augmentation``): 40 mm down and up the leg. Where
+#: a clinician puts them varies more between people than nine people span.
+_COMPLETION_PLACEMENTS = (-40.0, 40.0)
 #: Frames the fixed-order search gives up at its node budget are searched
 #: again with forward checking (``PartialSolver.forward_fallback``): 8.6 % of
 #: the present markers of gait-mcgill raw clouds were in such frames.
@@ -96,7 +100,8 @@ def _default_completion_solver(n_markers, n_occlusions, **params):
         verifier=verifier, max_occluded=n_markers, n_occlusions=n_occlusions,
         max_solutions=_COMPLETION_SOLUTIONS, tie_break_margin=_COMPLETION_TIE_BREAK,
         occlusion_tie_break_margin=_COMPLETION_OCCLUSION_TIE_BREAK,
-        scale_augmentation=_COMPLETION_SCALES, forward_fallback=_COMPLETION_FORWARD_FALLBACK,
+        scale_augmentation=_COMPLETION_SCALES, placement_augmentation=_COMPLETION_PLACEMENTS,
+        forward_fallback=_COMPLETION_FORWARD_FALLBACK,
         forward_node_budget=_COMPLETION_FORWARD_BUDGET, relaxed_margin=_COMPLETION_RELAXED_MARGIN,
         relaxed_outlier_margin=_COMPLETION_RELAXED_OUTLIER_MARGIN,
     )
@@ -252,7 +257,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         Template of the completion solver, fitted on the full model.
         ``None``: ``PartialSolver(max_occluded=n_markers, max_solutions=64,
         tie_break_margin=1.0, occlusion_tie_break_margin=0.2,
-        scale_augmentation=(0.95, 1.05),
+        scale_augmentation=(0.95, 1.05), placement_augmentation=(-40, 40),
         forward_fallback=True, forward_node_budget=20_000,
         relaxed_margin=0.03, relaxed_outlier_margin=0.10)`` with
         ``n_occlusions`` as above and the

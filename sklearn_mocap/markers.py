@@ -56,6 +56,12 @@ def _axis_index(vertical_axis) -> int:
     )
 
 
+#: Markers whose place along a body segment is the clinician's choice (Plug-in
+#: Gait's thigh and tibia markers, often on wands): their suffix, and the
+#: suffixes of the same side's markers at the segment's lower and upper end.
+_SEGMENT_MARKERS = {"THI": ("KNE", "ASI"), "TIB": ("ANK", "KNE")}
+
+
 def _mirror_name(name: str) -> str | None:
     """Name of the left-right counterpart by the usual L/R prefix convention."""
     if len(name) > 1 and name[0] in "LR":
@@ -88,6 +94,13 @@ class MarkerModel:
         ``mirror[j]`` is the index of the left-right counterpart of marker
         ``j`` (found by swapping a leading ``L``/``R``), or ``j`` itself for a
         midline marker such as ``SACR``.
+    placement_segments : ndarray of shape (n_segment_markers, 3)
+        One row ``[marker, lower, upper]`` per marker that sits somewhere
+        along a segment, by Plug-in Gait names: ``LTHI`` between ``LKNE`` and
+        ``LASI``, ``LTIB`` between ``LANK`` and ``LKNE`` (and the right side's),
+        where the model has all three. Where along the segment is the
+        clinician's choice, so it differs from person to person (see
+        ``placement_augmentation`` of :class:`~sklearn_mocap.solver.PartialSolver`).
 
     Examples
     --------
@@ -99,6 +112,8 @@ class MarkerModel:
     >>> model = MarkerModel(["LASI", "RASI", "SACR"], vertical_axis="y")
     >>> model.mirror.tolist()
     [1, 0, 2]
+    >>> HELEN_HAYES.placement_segments[0].tolist()  # LTHI slides between LKNE and LASI
+    [3, 5, 0]
     """
 
     names: tuple = field()
@@ -144,6 +159,18 @@ class MarkerModel:
             if counterpart in position:
                 out[j] = position[counterpart]
         return out
+
+    @property
+    def placement_segments(self) -> np.ndarray:
+        position = {n: j for j, n in enumerate(self.names)}
+        rows = []
+        for j, n in enumerate(self.names):
+            side, suffix = n[:1], n[1:]
+            if side in ("L", "R") and suffix in _SEGMENT_MARKERS:
+                lower, upper = (position.get(side + end) for end in _SEGMENT_MARKERS[suffix])
+                if lower is not None and upper is not None:
+                    rows.append((j, lower, upper))
+        return np.array(rows, dtype=np.int64).reshape(-1, 3)
 
     def index(self, name: str) -> int:
         """Index of one marker name; a clear error for a name the model lacks."""

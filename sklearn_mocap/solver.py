@@ -567,6 +567,48 @@ def _scaled_copies(marker_arrays, groups, clutter, factors):
     return np.concatenate(arrays), groups, scaled_clutter
 
 
+def _check_placement_shifts(shifts):
+    """``placement_augmentation`` as a 1-D array of finite shifts (millimetres)."""
+    shifts = np.asarray(shifts, dtype=np.float64).reshape(-1)
+    if not np.all(np.isfinite(shifts)):
+        raise ValueError(f"placement_augmentation must hold finite shifts in millimetres; got {shifts.tolist()}.")
+    return shifts
+
+
+def _placed_copies(marker_arrays, groups, clutter, shifts, segments):
+    """Copies of the training frames with every segment marker moved along its segment by each shift.
+
+    ``segments`` rows are ``[marker, lower, upper]``
+    (:attr:`~sklearn_mocap.markers.MarkerModel.placement_segments`); a
+    positive shift moves the marker that many millimetres towards the upper
+    end. A copy is the same capture with the thigh or tibia marker put
+    higher or lower on the leg, as another clinician would (the placement
+    is not anatomical); it keeps its person and its clutter. A marker
+    whose segment end is absent in a frame stays where it was.
+    """
+    marker, lower, upper = segments.T
+    with np.errstate(invalid="ignore", divide="ignore"):
+        along = marker_arrays[:, upper] - marker_arrays[:, lower]
+        along /= np.linalg.norm(along, axis=2, keepdims=True)
+    arrays = []
+    for shift in shifts:
+        copy = marker_arrays.copy()
+        moved = marker_arrays[:, marker] + shift * along
+        copy[:, marker] = np.where(np.isfinite(moved), moved, marker_arrays[:, marker])
+        arrays.append(copy)
+    groups = None if groups is None else np.tile(groups, len(arrays))
+    clutter = None if clutter is None else list(clutter) * len(arrays)
+    return np.concatenate(arrays), groups, clutter
+
+
+def _joined(first, second):
+    """Two training sets ``(marker_arrays, groups, clutter)`` as one."""
+    arrays = np.concatenate([first[0], second[0]])
+    groups = None if first[1] is None else np.concatenate([first[1], second[1]])
+    clutter = None if first[2] is None else list(first[2]) + list(second[2])
+    return arrays, groups, clutter
+
+
 def _default_verifier():
     """The verifier used when ``verifier=None`` (see the class docstring for the measurement)."""
     return GeometricAdaBoostVerifier(
@@ -599,6 +641,7 @@ def _check_subset(subset, model: MarkerModel) -> np.ndarray:
 _PARAMETERS_ADDED_LATER = {
     "forward_fallback": False, "forward_node_budget": None, "tie_break_margin": None, "scale_augmentation": None,
     "relaxed_margin": None, "relaxed_outlier_margin": None, "occlusion_tie_break_margin": None,
+    "placement_augmentation": None,
 }
 
 
@@ -747,6 +790,20 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         widen the way a taller or smaller person widens them, where the
         verifier's ``tolerance`` widens every interval alike. Fit time grows
         with the number of copies. ``None`` trains on the frames as given.
+    placement_augmentation : array-like of float or None, default=None
+        Placements of the thigh and tibia markers to learn from: :meth:`fit`
+        also trains on a copy of every training frame per shift (in
+        millimetres, e.g. ``(-40, 40)``) with each marker of the model's
+        :attr:`~sklearn_mocap.markers.MarkerModel.placement_segments` moved
+        that far along its segment (positive: up the leg). Where a clinician
+        puts these markers along the thigh or shank varies from person to
+        person (on gait-mcgill the tibia marker sits 98 to 215 mm above the
+        ankle marker), so a new person's are often where no training person's
+        were. The copies are of the frames as given (not of the scaled ones).
+        No effect on a model without such markers. The labeler's default
+        completion solver sets ``(-40, 40)``; measured on the paper's
+        protocol (``benchmarks/bench_paper.py``, 4 occlusions), see
+        :class:`~sklearn_mocap.labeler.MarkerLabeler`.
     n_negatives : int, default=4
         Permuted labelings per training frame for the verifier (see
         :func:`~sklearn_mocap.verifier.make_verifier_table`).
@@ -841,6 +898,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         "relaxed_margin": [None, Interval(numbers.Real, 0, None, closed="neither")],
         "relaxed_outlier_margin": [None, Interval(numbers.Real, 0, None, closed="neither")],
         "scale_augmentation": [None, "array-like"],
+        "placement_augmentation": [None, "array-like"],
         "n_negatives": [Interval(numbers.Integral, 1, None, closed="left")],
         "n_mining_rounds": [Interval(numbers.Integral, 0, None, closed="left")],
         "n_mining_frames": [Interval(numbers.Integral, 1, None, closed="left")],
@@ -867,6 +925,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         relaxed_margin=None,
         relaxed_outlier_margin=None,
         scale_augmentation=None,
+        placement_augmentation=None,
         n_negatives=4,
         n_mining_rounds=3,
         n_mining_frames=1500,
@@ -890,6 +949,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         self.relaxed_margin = relaxed_margin
         self.relaxed_outlier_margin = relaxed_outlier_margin
         self.scale_augmentation = scale_augmentation
+        self.placement_augmentation = placement_augmentation
         self.n_negatives = n_negatives
         self.n_mining_rounds = n_mining_rounds
         self.n_mining_frames = n_mining_frames
@@ -940,10 +1000,15 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
                     f"groups must hold one entry per frame ({marker_arrays.shape[0]}); got shape {groups.shape}."
                 )
         clutter = _check_clutter(clutter, marker_arrays.shape[0])
+        given = (marker_arrays, groups, clutter)
         if self.scale_augmentation is not None:
-            marker_arrays, groups, clutter = _scaled_copies(
-                marker_arrays, groups, clutter, _check_scale_factors(self.scale_augmentation)
-            )
+            marker_arrays, groups, clutter = _scaled_copies(*given, _check_scale_factors(self.scale_augmentation))
+        segments = self.model_.placement_segments
+        if self.placement_augmentation is not None:
+            shifts = _check_placement_shifts(self.placement_augmentation)
+            if segments.size:
+                placed = _placed_copies(*given, shifts, segments)
+                marker_arrays, groups, clutter = _joined((marker_arrays, groups, clutter), placed)
         rng = check_random_state(self.random_state)
         seed_table, seed_verifier = rng.randint(np.iinfo(np.int32).max, size=2)
         # make_verifier_table's severities (2, 2, 3, 'random'), capped for two-marker subsets.

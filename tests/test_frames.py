@@ -168,3 +168,13 @@ def test_marker_models():
     with pytest.raises(ValueError, match="Unknown marker model 'plug-in'"):
         get_marker_model("plug-in")
     assert get_marker_model("helen-hayes", vertical_axis="y").axis == 1
+
+
+def test_placement_segments_name_the_thigh_and_tibia_markers_between_their_joints():
+    rows = {tuple(HELEN_HAYES.names[j] for j in row) for row in HELEN_HAYES.placement_segments}
+    assert rows == {("LTHI", "LKNE", "LASI"), ("RTHI", "RKNE", "RASI"), ("LTIB", "LANK", "LKNE"),
+                    ("RTIB", "RANK", "RKNE")}
+    # A model that lacks a segment's end has no sliding marker on it; other names have none.
+    model = MarkerModel(["LKNE", "LTIB", "LTHI", "RTIB", "RANK", "RKNE", "SACR"])
+    assert [tuple(model.names[j] for j in row) for row in model.placement_segments] == [("RTIB", "RANK", "RKNE")]
+    assert MarkerModel(["LASI", "RASI"]).placement_segments.shape == (0, 3)

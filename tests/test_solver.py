@@ -15,7 +15,8 @@ from sklearn_mocap._kernels.search import search_frame
 from sklearn_mocap.datasets import load_gait, make_synthetic_gait
 from sklearn_mocap.frames import frames_to_csr, markers_to_frames
 from sklearn_mocap.simulation import add_ghosts, occlude, random_rigid_motion
-from sklearn_mocap.solver import PartialSolver, closing_schedule, fit_search_order
+from sklearn_mocap.markers import HELEN_HAYES
+from sklearn_mocap.solver import PartialSolver, _placed_copies, closing_schedule, fit_search_order
 from sklearn_mocap.verifier import GeometricAdaBoostVerifier
 
 
@@ -448,7 +449,7 @@ def test_a_solver_saved_before_its_newer_parameters_loads_with_their_old_behavio
     frames, _ = held_out
     state = solver.__getstate__()
     for name in ("forward_fallback", "forward_node_budget", "tie_break_margin", "scale_augmentation", "relaxed_margin",
-                 "relaxed_outlier_margin", "occlusion_tie_break_margin", "check_mean_", "check_std_"):
+                 "relaxed_outlier_margin", "occlusion_tie_break_margin", "placement_augmentation", "check_mean_", "check_std_"):
         del state[name]
     old = PartialSolver.__new__(PartialSolver)
     old.__setstate__(state)
@@ -456,7 +457,7 @@ def test_a_solver_saved_before_its_newer_parameters_loads_with_their_old_behavio
     assert params["tie_break_margin"] is None and params["forward_fallback"] is False
     assert params["scale_augmentation"] is None and params["forward_node_budget"] is None
     assert params["relaxed_margin"] is None and params["relaxed_outlier_margin"] is None
-    assert params["occlusion_tie_break_margin"] is None
+    assert params["occlusion_tie_break_margin"] is None and params["placement_augmentation"] is None
     clone(old)
     for got, want in zip(old.complete(frames), solver.complete(frames)):
         np.testing.assert_array_equal(got, want)
@@ -490,6 +491,43 @@ def test_scale_augmentation_accepts_a_person_of_another_size():
     for factor in (0.9, 1.1, 1.15):
         assert share_exactly_right(plain, factor) <= 0.2
         assert share_exactly_right(scaled, factor) == 1.0
+
+
+def test_placement_augmentation_accepts_a_person_whose_leg_markers_sit_higher():
+    # A new person whose thigh and tibia markers sit 60 mm further up the leg than
+    # every training person's fails the checks of those markers, unless the
+    # solver also learnt from copies with the markers moved along their segments.
+    people = make_synthetic_gait(n_people=3, n_frames_per_person=240, noise=1.0, random_state=0)
+    test = np.char.endswith(np.asarray(people.trials, dtype=str), "walk-02")
+    arrays, groups = people.marker_arrays[~test], np.asarray(people.groups)[~test]
+    held = people.marker_arrays[test][::6]
+    segments = HELEN_HAYES.placement_segments
+    higher = _placed_copies(held, None, None, np.array([60.0]), segments)[0]
+    np.testing.assert_allclose(np.linalg.norm(higher - held, axis=2)[:, segments[:, 0]], 60.0)
+    frames, truth = markers_to_frames(higher, random_state=1)
+    plain = PartialSolver(verifier=_verifier(tolerance=0.5), max_occluded=15, n_mining_frames=200, random_state=0)
+    plain.fit(arrays, groups=groups)
+    placed = clone(plain).set_params(placement_augmentation=(-40, 40)).fit(arrays, groups=groups)
+    assert _exactly_right(plain.complete(frames), truth).mean() <= 0.1
+    assert _exactly_right(placed.complete(frames), truth).mean() >= 0.9
+    # Frames as the training people wear their markers stay right.
+    frames, truth = markers_to_frames(held, random_state=1)
+    assert _exactly_right(placed.complete(frames), truth).mean() == 1.0
+    # Without segment markers in the model there is nothing to move: the same fit as without.
+    model = HELEN_HAYES.subset(["LASI", "RASI", "SACR", "LKNE", "RKNE"])
+    subset_arrays = arrays[:, HELEN_HAYES.indices(model.names)]
+    pelvis = PartialSolver(verifier=_verifier(), markers=model, n_mining_frames=100, random_state=0)
+    first = pelvis.fit(subset_arrays).verifier_.feature_lower_
+    second = clone(pelvis).set_params(placement_augmentation=(40,)).fit(subset_arrays).verifier_.feature_lower_
+    np.testing.assert_array_equal(first, second)
+
+
+@pytest.mark.parametrize("shifts", [(np.nan,), (10.0, np.inf)])
+def test_placement_augmentation_needs_finite_shifts(people, split, shifts):
+    train, _ = split
+    solver = PartialSolver(verifier=_verifier(), placement_augmentation=shifts, random_state=0)
+    with pytest.raises(ValueError, match="placement_augmentation must hold finite shifts"):
+        solver.fit(people.marker_arrays[train])
 
 
 @pytest.mark.parametrize("factors", [(0.9, 0.0), (np.nan,), (-1.1,)])
