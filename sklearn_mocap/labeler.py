@@ -81,8 +81,8 @@ _COMPLETION_RELAXED_MARGIN = 0.03
 _COMPLETION_RELAXED_OUTLIER_MARGIN = 0.10
 #: Its tie break between best labelings of different markers that place every point
 #: (``PartialSolver.occlusion_tie_break_margin``): the most typical wins when the runner-up
-#: scores 20 % more; on 4-occlusion frames of new people 263 more right labels for 3 wrong ones.
-_COMPLETION_OCCLUSION_TIE_BREAK = 0.2
+#: scores 15 % more (chosen on the peers' 4-occlusion frames of new people, see the class docstring).
+_COMPLETION_OCCLUSION_TIE_BREAK = 0.15
 #: MarkerLabeler parameters newer than its first saved models, with the behaviour those had.
 _PARAMETERS_ADDED_LATER = {"completion_mode": "fixed"}
 
@@ -256,7 +256,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     completion_solver : PartialSolver or None, default=None
         Template of the completion solver, fitted on the full model.
         ``None``: ``PartialSolver(max_occluded=n_markers, max_solutions=64,
-        tie_break_margin=1.0, occlusion_tie_break_margin=0.2,
+        tie_break_margin=1.0, occlusion_tie_break_margin=0.15,
         scale_augmentation=(0.95, 1.05), placement_augmentation=(-40, 40),
         forward_fallback=True, forward_node_budget=20_000,
         relaxed_margin=0.03, relaxed_outlier_margin=0.10)`` with

@@ -288,9 +288,9 @@ def test_completion_on_real_people_not_trained_on(gait_mcgill):
 
     Five people's straight walks (every other frame) with their other
     recorded points, a small search. Measured (seed 0, 134 frames each,
-    2026-12-18): raw clouds FA 0.00 %, recall 81 %; 4 occlusions FA 0.00 %,
-    recall 83.8 % (82.4 % without the tie break between labelings of
-    different markers: it adds 20 labels, all right), where this small
+    2026-12-19): raw clouds FA 0.00 %, recall 100 %; 4 occlusions FA 0.97 %,
+    recall 97.4 % (93.3 % without the tie break between labelings of
+    different markers: it adds 62 labels, 61 right), where this small
     ensemble alone labels under 1 %.
     """
     from sklearn_mocap.datasets import load_gait
@@ -316,11 +316,12 @@ def test_completion_on_real_people_not_trained_on(gait_mcgill):
     # The tie break between labelings of different markers that place every point: more of the occluded
     # frames' markers, the added labels nearly all right; the raw clouds always leave points over.
     solver = labeler.completion_
+    margin = solver.occlusion_tie_break_margin
     for frames, truth, gain in ((occluded, occluded_truth, 0.005), (raw, raw_truth, None)):
         decided = labeler.predict(frames)
         solver.set_params(occlusion_tie_break_margin=None)
         agreed = labeler.predict(frames)
-        solver.set_params(occlusion_tie_break_margin=0.2)
+        solver.set_params(occlusion_tie_break_margin=margin)
         if gain is None:
             for got, want in zip(decided, agreed):
                 np.testing.assert_array_equal(got, want)
