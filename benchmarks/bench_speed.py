@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -155,16 +156,21 @@ def fit_scaling(frame_counts, model_frames, timeout):
             continue
         seen.add((model_name, n_frames))
         spec = json.dumps({"markers": MODELS[model_name], "n_frames": n_frames})
+        # Its own session, so that a stopped fit takes its joblib workers with it (left
+        # running, they would share the cores with the next fit).
+        child = subprocess.Popen([sys.executable, __file__, "--fit-child", spec], stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True, start_new_session=True)
         try:
-            out = subprocess.run([sys.executable, __file__, "--fit-child", spec], capture_output=True, text=True,
-                                 timeout=timeout)
+            stdout, stderr = child.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
+            os.killpg(child.pid, signal.SIGKILL)
+            child.communicate()
             row = {"model": model_name, "fit s": f"> {timeout:.0f} (stopped)", "frames": n_frames,
                    "markers": len(MODELS[model_name])}
         else:
-            if out.returncode != 0:
-                raise RuntimeError(f"fit of {model_name} on {n_frames} frames failed:\n{out.stderr[-2000:]}")
-            row = {"model": model_name, **json.loads(out.stdout.strip().splitlines()[-1])}
+            if child.returncode != 0:
+                raise RuntimeError(f"fit of {model_name} on {n_frames} frames failed:\n{stderr[-2000:]}")
+            row = {"model": model_name, **json.loads(stdout.strip().splitlines()[-1])}
             row["s per candidate"] = row["fit s"] / max(row["candidates"], 1)
         rows.append(row)
         print(row, flush=True)

@@ -320,6 +320,21 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         93.06 -> 95.05 %, wrong labels 14 -> 17 (0.114 -> 0.135 %); raw
         clouds unchanged (their ties leave points over; deciding those
         anyway added 33 wrong labels in fold 0 and no right one).
+        The placement augmentation (``placement_augmentation=(-40, 40)``,
+        see :class:`~sklearn_mocap.solver.PartialSolver`): of the 605 wrong
+        labels on the paper's Table 3 frames (4 occlusions, 19,653 frames of
+        people not trained on), 522 were three people's whose thigh or
+        tibia markers sit where no training person's did (HC055A 312,
+        HC039A 109, HC040A 101); trained also on copies with those markers
+        40 mm lower and higher: 74 wrong labels, recall 94.97 -> 95.56 %
+        (HC055A 79.27 -> 96.02 %); with it the tie break between labelings
+        of different markers at 0.15 instead of 0.2 (chosen on the peers'
+        frames): Table 3 FA 0.29 -> 0.07 %, FO 11.93 -> 9.26 %, recall
+        94.97 -> 96.29 % (``benchmarks/results/paper.md``); raw clouds
+        recall 94.37 -> 97.25 %, FA 0.86 -> 0.51 % (without HC040A14's
+        frames 99.26 %, 0.10 %); 4 occlusions with 3 ghosts recall 88.53 ->
+        83.23 %, FA 1.60 -> 2.27 % (``benchmarks/results/peers.md``). It
+        makes the fit about 1.5 times longer.
     clutter_negatives : bool, default=True
         When the training frames hold points that are no marker of the
         model (label ``-1``: the lab's other marker sets, fragments), the

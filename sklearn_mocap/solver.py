@@ -1003,10 +1003,9 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         given = (marker_arrays, groups, clutter)
         if self.scale_augmentation is not None:
             marker_arrays, groups, clutter = _scaled_copies(*given, _check_scale_factors(self.scale_augmentation))
-        segments = self.model_.placement_segments
         if self.placement_augmentation is not None:
-            shifts = _check_placement_shifts(self.placement_augmentation)
-            if segments.size:
+            shifts, segments = _check_placement_shifts(self.placement_augmentation), self.model_.placement_segments
+            if shifts.size and segments.size:
                 placed = _placed_copies(*given, shifts, segments)
                 marker_arrays, groups, clutter = _joined((marker_arrays, groups, clutter), placed)
         rng = check_random_state(self.random_state)
