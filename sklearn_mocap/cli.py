@@ -269,7 +269,7 @@ def _label_and_report(labeler, frames, truth, what):
 def _demo(args) -> int:
     from .datasets import make_synthetic_gait
     from .ensemble import GreedyBottomUp
-    from .labeler import MarkerLabeler
+    from .labeler import MarkerLabeler, _default_completion_solver
     from .simulation import simulate_frames
 
     people = make_synthetic_gait(n_people=args.people, n_frames_per_person=args.frames, random_state=args.seed)
@@ -279,11 +279,19 @@ def _demo(args) -> int:
         f"Synthetic gait: {args.people} people, {len(groups)} frames; fitting on "
         f"{args.people - args.held_out} people, labeling {args.held_out} others."
     )
+    # The synthetic people already draw where the thigh and tibia markers sit
+    # (0.2-0.4 of the femur above the knee, per person), so the placement
+    # augmentation that real captures need adds nothing here but fitting time
+    # (the demo's budget is two minutes on two cores).
+    completion_solver = _default_completion_solver(
+        people.model.n_markers, args.occlusions, placement_augmentation=None
+    )
     labeler = MarkerLabeler(
         strategy=GreedyBottomUp(max_candidates=args.max_candidates),
         target_hit_rate=args.target_hit_rate,
         n_occlusions=args.occlusions,
         max_solver_size=args.max_solver_size,
+        completion_solver=completion_solver,
         random_state=args.seed,
         verbose=1,
     )

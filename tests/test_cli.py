@@ -34,9 +34,8 @@ def test_module_entry_point_shows_help():
 
 # --- train / label / evaluate on real trials -------------------------------------------
 
-# Five people: trained on three, the completion solver's few checks leave the 59-point raw
-# clouds of a new person to a search that runs out of its node budget (no labels at all
-# without the forward fallback: benchmarks/results/completion.md).
+# Five people, one walk each: a small model, quick to fit, that the completion pass carries
+# (with these search limits the ensemble keeps no partial solver).
 TRAIN_PEOPLE = ["HC030A", "HC031A", "HC032A", "HC036A", "HC038A"]
 
 
@@ -117,25 +116,30 @@ def _printed_rates(out):
     return float(found.group(1)), float(found.group(2))
 
 
-def _rates_of_new_person(model, root, capsys, *extras, options=()):
-    """``evaluate``'s FA and recall on HC033A's walk (not trained on), per extra command-line options."""
+def _rates_of_new_person(model, root, capsys, *extras, options=(), person="HC033A"):
+    """``evaluate``'s FA and recall on a walk of a person not trained on, per extra command-line options."""
     rates = {}
     for extra in extras:
-        assert main(["evaluate", str(model), str(_trial(root, "HC033A")), *options, *extra]) == 0
+        assert main(["evaluate", str(model), str(_trial(root, person)), *options, *extra]) == 0
         rates[tuple(extra)] = _printed_rates(capsys.readouterr().out)
     return rates
 
 
 @pytest.mark.real_data
 def test_forward_fallback_labels_more_of_a_new_persons_raw_clouds(trained, capsys):
-    # The frames the completion search gives up on (a third of this walk for a model of five
-    # people) are searched again by default; --no-forward-fallback and --forward-fallback set
-    # that on the saved model without refitting.
+    # The frames the completion search gives up on at its node budget are searched again by
+    # default; --no-forward-fallback and --forward-fallback set that on the saved model without
+    # refitting. This model finishes every frame of this walk within its 200,000 nodes, so the
+    # saved model gets a budget of 2,000 (a stand-in for harder captures) to give frames up.
     import joblib
 
     model, root = trained
     assert joblib.load(model).completion_.forward_fallback  # what train saves by default
-    rates = _rates_of_new_person(model, root, capsys, [], ["--no-forward-fallback"], ["--forward-fallback"])
+    tight = joblib.load(model)
+    tight.completion_.set_params(node_budget=2_000)
+    tight_model = model.parent / "tight_budget.joblib"
+    joblib.dump(tight, tight_model)
+    rates = _rates_of_new_person(tight_model, root, capsys, [], ["--no-forward-fallback"], ["--forward-fallback"])
     (fa_on, recall_on), (fa_off, recall_off) = rates[()], rates[("--no-forward-fallback",)]
     assert recall_on > recall_off + 5
     assert fa_on <= fa_off + 0.5
@@ -146,6 +150,8 @@ def test_forward_fallback_labels_more_of_a_new_persons_raw_clouds(trained, capsy
 def test_relaxed_search_labels_more_of_a_new_persons_raw_clouds(trained, capsys):
     # train saves the relaxed search on; --no-relaxed-search turns it off without refitting and
     # --relaxed-search turns it back on (with the labeler's margin for a model saved without one).
+    # HC055A's tibia markers sit higher than any training person's: the search at the full
+    # margin leaves a fifth of its markers without a label (HC033A's walk it labels whole).
     import joblib
 
     from sklearn_mocap.cli import _load_labeler
@@ -156,9 +162,11 @@ def test_relaxed_search_labels_more_of_a_new_persons_raw_clouds(trained, capsys)
     assert saved_solver.relaxed_margin == _COMPLETION_RELAXED_MARGIN
     assert saved_solver.relaxed_outlier_margin == _COMPLETION_RELAXED_OUTLIER_MARGIN
     assert _load_labeler(model, relaxed_search=False).completion_.relaxed_margin is None
-    rates = _rates_of_new_person(model, root, capsys, [], ["--no-relaxed-search"], ["--relaxed-search"])
+    rates = _rates_of_new_person(
+        model, root, capsys, [], ["--no-relaxed-search"], ["--relaxed-search"], person="HC055A"
+    )
     (fa_on, recall_on), (fa_off, recall_off) = rates[()], rates[("--no-relaxed-search",)]
-    assert recall_on > recall_off + 1
+    assert recall_on > recall_off + 5
     assert fa_on <= fa_off + 0.5
     assert rates[("--relaxed-search",)] == rates[()]
     old = joblib.load(model)
