@@ -282,7 +282,7 @@ def _demo(args) -> int:
     # The synthetic people already draw where the thigh and tibia markers sit
     # (0.2-0.4 of the femur above the knee, per person), so the placement
     # augmentation that real captures need adds nothing here but fitting time
-    # (the demo's budget is two minutes on two cores).
+    # (benchmarks/bench_demo.py times the demo).
     completion_solver = _default_completion_solver(
         people.model.n_markers, args.occlusions, placement_augmentation=None
     )
