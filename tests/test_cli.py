@@ -125,6 +125,17 @@ def _rates_of_new_person(model, root, capsys, *extras, options=(), person="HC033
     return rates
 
 
+def _saved_with_completion(model, name, **params):
+    """A copy of the saved model, its completion solver's ``params`` set, saved beside it as ``name``."""
+    import joblib
+
+    labeler = joblib.load(model)
+    labeler.completion_.set_params(**params)
+    saved = model.parent / name
+    joblib.dump(labeler, saved)
+    return saved
+
+
 @pytest.mark.real_data
 def test_forward_fallback_labels_more_of_a_new_persons_raw_clouds(trained, capsys):
     # The frames the completion search gives up on at its node budget are searched again by
@@ -135,10 +146,7 @@ def test_forward_fallback_labels_more_of_a_new_persons_raw_clouds(trained, capsy
 
     model, root = trained
     assert joblib.load(model).completion_.forward_fallback  # what train saves by default
-    tight = joblib.load(model)
-    tight.completion_.set_params(node_budget=2_000)
-    tight_model = model.parent / "tight_budget.joblib"
-    joblib.dump(tight, tight_model)
+    tight_model = _saved_with_completion(model, "tight_budget.joblib", node_budget=2_000)
     rates = _rates_of_new_person(tight_model, root, capsys, [], ["--no-forward-fallback"], ["--forward-fallback"])
     (fa_on, recall_on), (fa_off, recall_off) = rates[()], rates[("--no-forward-fallback",)]
     assert recall_on > recall_off + 5
@@ -169,10 +177,8 @@ def test_relaxed_search_labels_more_of_a_new_persons_raw_clouds(trained, capsys)
     assert recall_on > recall_off + 5
     assert fa_on <= fa_off + 0.5
     assert rates[("--relaxed-search",)] == rates[()]
-    old = joblib.load(model)
-    old.completion_.set_params(relaxed_margin=None, relaxed_outlier_margin=None)  # as a model saved before it
-    saved = model.parent / "old.joblib"
-    joblib.dump(old, saved)
+    # As a model saved before the relaxed search existed.
+    saved = _saved_with_completion(model, "old.joblib", relaxed_margin=None, relaxed_outlier_margin=None)
     turned_on = _load_labeler(saved, relaxed_search=True).completion_
     assert turned_on.relaxed_margin == _COMPLETION_RELAXED_MARGIN
     assert turned_on.relaxed_outlier_margin == _COMPLETION_RELAXED_OUTLIER_MARGIN
