@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numbers
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -116,16 +116,49 @@ class _SelectionProblem:
     usable: np.ndarray
     reject: np.ndarray
     severity: np.ndarray
+    #: The array ``reject`` is the leading rows of, and how many rows of it
+    #: are filled: mining rounds append in place while there is room.
+    _rows: _RowBuffer | None = field(default=None, repr=False)
 
     def with_negatives(self, rows, severity, axis):
         """The problem with more negatives (``rows`` of shape (m, n_markers, 3)), e.g. mined by a search."""
         rows = np.ascontiguousarray(rows, dtype=np.float64)
         u = self.usable
-        extra, _ = rejection_matrix(rows, self.pool.kinds[u], self.pool.tuples[u], self.lower[u], self.upper[u], axis)
-        return _SelectionProblem(
-            self.pool, self.lower, self.upper, u,
-            np.vstack([self.reject, extra]), np.r_[self.severity, np.asarray(severity, dtype=np.float64)],
+        extra, _ = rejection_matrix(
+            rows, self.pool.kinds[u], self.pool.tuples[u], self.lower[u], self.upper[u], axis, False
         )
+        buffer = _RowBuffer.appended(self._rows, self.reject, extra)
+        return _SelectionProblem(
+            self.pool, self.lower, self.upper, u, buffer.array[: buffer.filled],
+            np.r_[self.severity, np.asarray(severity, dtype=np.float64)], buffer,
+        )
+
+
+@dataclass
+class _RowBuffer:
+    """Rows of a rejection matrix with room for more.
+
+    A fit's rejection matrix holds every negative (gigabytes for the full
+    model with augmented copies), and each hard-negative mining round adds a
+    few thousand rows: stacking a copy each round cost more than the AdaBoost.
+    A problem appends in place only when it is the buffer's last view (its row
+    count is what is filled), so an earlier problem's rows never change.
+    """
+
+    array: np.ndarray
+    filled: int
+
+    @classmethod
+    def appended(cls, buffer, reject, extra):
+        n, m = reject.shape[0], extra.shape[0]
+        if buffer is None or buffer.filled != n or buffer.array.shape[0] < n + m:
+            capacity = n + max(8 * m, n // 8)
+            array = np.empty((capacity, reject.shape[1]), dtype=reject.dtype)
+            array[:n] = reject
+            buffer = cls(array, n)
+        buffer.array[n : n + m] = extra
+        buffer.filled = n + m
+        return buffer
 
 
 def _widened_intervals(lower, upper, margin):
@@ -392,7 +425,8 @@ class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
             robust = self._carries_over(positives, positive_groups, pool, self.vertical_axis_)
             usable = np.flatnonzero(np.isfinite(lower) & np.isfinite(upper) & robust)
             reject, _ = rejection_matrix(
-                negatives, pool.kinds[usable], pool.tuples[usable], lower[usable], upper[usable], self.vertical_axis_
+                negatives, pool.kinds[usable], pool.tuples[usable], lower[usable], upper[usable],
+                self.vertical_axis_, False,
             )
         return _SelectionProblem(pool, lower, upper, usable, reject, severity[~is_positive])
 
@@ -510,7 +544,7 @@ class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
             others = np.arange(people.size) != k
             lo, hi = _widened_intervals(lows[others].min(axis=0), highs[others].max(axis=0), self.tolerance)
             reject, evaluable = rejection_matrix(
-                np.ascontiguousarray(positives[groups == person]), pool.kinds, pool.tuples, lo, hi, axis
+                np.ascontiguousarray(positives[groups == person]), pool.kinds, pool.tuples, lo, hi, axis, True
             )
             n_eval = evaluable.sum(axis=0)
             accepted = 1.0 - reject.sum(axis=0) / np.maximum(n_eval, 1)
@@ -536,7 +570,7 @@ class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
         pool = build_feature_pool(model.n_markers, self._kind_codes())
         with numba_threads(self.n_jobs):
             lower, upper = self._intervals(positives, pool, model.axis)
-            reject, _ = rejection_matrix(negatives, pool.kinds, pool.tuples, lower, upper, model.axis)
+            reject, _ = rejection_matrix(negatives, pool.kinds, pool.tuples, lower, upper, model.axis, False)
             carries_over = self._carries_over(positives, groups, pool, model.axis)
         return FeatureEvidence(model, pool, lower, upper, reject, np.asarray(wrong, dtype=bool), carries_over)
 

@@ -32,10 +32,13 @@ def test_ranges_and_rejection_match_twin(axis):
     np.testing.assert_allclose(hi, hi_n, rtol=1e-12)
     np.testing.assert_array_equal(count, count_n)
     lo, hi = lo - 0.1 * np.abs(lo), hi + 0.1 * np.abs(hi)
-    reject, evaluable = rejection_matrix(neg, pool.kinds, pool.tuples, lo, hi, axis)
+    reject, evaluable = rejection_matrix(neg, pool.kinds, pool.tuples, lo, hi, axis, True)
     reject_n, evaluable_n = naive.rejection_matrix_naive(neg, pool.kinds, pool.tuples, lo, hi, axis)
     np.testing.assert_array_equal(evaluable, evaluable_n)
     np.testing.assert_array_equal(reject, reject_n)
+    reject_only, none = rejection_matrix(neg, pool.kinds, pool.tuples, lo, hi, axis, False)
+    np.testing.assert_array_equal(reject_only, reject_n)
+    assert none.shape == (0, 0)
 
 
 @pytest.mark.parametrize("axis", [0, 2])

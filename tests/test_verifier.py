@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from sklearn.base import clone
 
+from sklearn_mocap._kernels.boosting import rejection_matrix
 from sklearn_mocap.datasets import load_gait, make_synthetic_gait
 from sklearn_mocap.features import FeaturePool
 from sklearn_mocap.markers import HELEN_HAYES
@@ -143,6 +144,42 @@ def test_fit_is_deterministic_and_thread_count_independent(synthetic):
     other_seed = _fit_synthetic(small, random_state=1)
     assert np.all(other_seed.predict(small["X"][small["y"] == 1]) == 1)
 
+
+
+def test_mined_negatives_join_the_rejection_matrix_without_changing_earlier_problems(synthetic):
+    """Hard-negative mining appends rows in place; a problem it grew from keeps its own rows.
+
+    The rows a mining round adds must be exactly the rejections computed from
+    scratch, and two problems grown from the same one (two candidates) must not
+    see each other's rows.
+    """
+    small = {k: v[::4] for k, v in synthetic.items() if k in ("X", "y", "w", "groups")}
+    verifier = GeometricAdaBoostVerifier(markers=HELEN_HAYES, random_state=0)
+    base = verifier._prepare(small["X"], small["y"], small["w"], groups=small["groups"])
+    frames = synthetic["test"]
+    swapped = mirror_swap(frames, HELEN_HAYES.mirror)
+    axis = verifier.vertical_axis_
+    first = base.with_negatives(swapped[:30], np.full(30, 2.0), axis)
+    second = first.with_negatives(swapped[30:50], np.full(20, 2.0), axis)
+    branch = first.with_negatives(frames[:10, ::-1], np.ones(10), axis)  # grown from first as well
+    n = base.reject.shape[0]
+    scratch = verifier._prepare(
+        np.vstack([small["X"], _flat(swapped[:50])]), np.r_[small["y"], np.zeros(50, int)],
+        np.r_[small["w"], np.full(50, 2.0)], groups=np.r_[small["groups"], small["groups"][:50]],
+    )
+    # Same positives, so the same intervals: the appended rows are the scratch rows.
+    np.testing.assert_array_equal(second.reject[n:], scratch.reject[n:])
+    np.testing.assert_array_equal(second.reject[:n], base.reject)
+    assert first.reject.shape[0] == n + 30 and second.reject.shape[0] == n + 50
+    np.testing.assert_array_equal(branch.reject[: n + 30], first.reject)
+    np.testing.assert_array_equal(second.reject[n : n + 30], first.reject[n:])
+    u = base.usable
+    expected, _ = rejection_matrix(
+        np.ascontiguousarray(frames[:10, ::-1]), base.pool.kinds[u], base.pool.tuples[u], base.lower[u],
+        base.upper[u], axis, False,
+    )
+    np.testing.assert_array_equal(branch.reject[n + 30 :], expected)
+    np.testing.assert_array_equal(second.severity, np.r_[base.severity, np.full(50, 2.0)])
 
 def test_clone_and_pickle_round_trip(synthetic, synthetic_verifier):
     rows = np.vstack([_flat(synthetic["test"][:50]), synthetic["X"][-200:]])

@@ -112,26 +112,35 @@ def feature_moments(marker_points, kinds, tuples, axis):
 
 
 @njit(parallel=True, cache=True)
-def rejection_matrix(marker_points, kinds, tuples, lower, upper, axis):
+def rejection_matrix(marker_points, kinds, tuples, lower, upper, axis, with_evaluable):
     """``reject[r, f] = 1`` where feature ``f`` is evaluable on row ``r`` and falls outside
     ``[lower[f], upper[f]]`` (a degenerate, NaN value also rejects).
+
+    ``with_evaluable=False`` leaves ``evaluable`` empty (shape (0, 0)): a fit's
+    rejection matrix of all its negatives is gigabytes, and only the
+    leave-one-person-out check needs the second matrix. (Always passed: an
+    omitted argument would compile a second signature.)
 
     Returns
     -------
     reject : ndarray of shape (n_rows, n_features), uint8
-    evaluable : ndarray of shape (n_rows, n_features), uint8
+    evaluable : ndarray of shape (n_rows, n_features) or (0, 0), uint8
     """
     n_rows = marker_points.shape[0]
     n_features = kinds.shape[0]
     reject = np.zeros((n_rows, n_features), dtype=np.uint8)
-    evaluable = np.zeros((n_rows, n_features), dtype=np.uint8)
+    if with_evaluable:
+        evaluable = np.zeros((n_rows, n_features), dtype=np.uint8)
+    else:
+        evaluable = np.zeros((0, 0), dtype=np.uint8)
     for r in prange(n_rows):
         row = marker_points[r]
         for f in range(n_features):
             t = tuples[f]
             if not _evaluable(row, t):
                 continue
-            evaluable[r, f] = 1
+            if with_evaluable:
+                evaluable[r, f] = 1
             v = feature_value(kinds[f], row, t[0], t[1], t[2], t[3], axis)
             if not (v >= lower[f] and v <= upper[f]):
                 reject[r, f] = 1
