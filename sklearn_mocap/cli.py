@@ -267,6 +267,7 @@ def _label_and_report(labeler, frames, truth, what):
 
 
 def _demo(args) -> int:
+    from ._warmup import start_kernel_warmup
     from .datasets import make_synthetic_gait
     from .ensemble import GreedyBottomUp
     from .labeler import MarkerLabeler, _default_completion_solver
@@ -286,6 +287,10 @@ def _demo(args) -> int:
     completion_solver = _default_completion_solver(
         people.model.n_markers, args.occlusions, placement_augmentation=None
     )
+    # Search limits (--max-candidates 10, --target-hit-rate 0.999): on these people the
+    # 40 candidates a level at 0.99 of before kept 24 partial solvers, whose disagreements
+    # with the completion pass left markers unlabeled (FO 19.45 %, fit 88 s); 10 at 0.999
+    # keep 4 (FO 5.50 %, fit 45 s).
     labeler = MarkerLabeler(
         strategy=GreedyBottomUp(max_candidates=args.max_candidates),
         target_hit_rate=args.target_hit_rate,
@@ -296,7 +301,15 @@ def _demo(args) -> int:
         verbose=1,
     )
     train = np.flatnonzero(~held_out)
-    labeler.fit([people.frames[i] for i in train], [people.labels[i] for i in train], groups=groups[train])
+    # A second process compiles the completion pass's kernels while this one
+    # compiles and runs the ensemble search (a fresh install compiles for longer than it fits).
+    warmup = start_kernel_warmup(args.occlusions)
+    try:
+        labeler.fit([people.frames[i] for i in train], [people.labels[i] for i in train], groups=groups[train])
+    finally:
+        if warmup.poll() is None:
+            warmup.kill()
+        warmup.wait()
     sizes = sorted(len(s.subset_) for s in labeler.ensemble_.solvers_)
     print(f"Fitted {len(sizes)} partial solvers (sizes {sizes}) and the completion solver "
           f"in {labeler.fit_seconds_:.0f} s.")
@@ -367,9 +380,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--frames", type=int, default=250, help="frames per person (default 250)")
     demo.add_argument("--occlusions", type=int, default=2, help="markers removed per frame (default 2)")
     demo.add_argument("--ghosts", type=int, default=1, help="ghost points added per frame (default 1)")
-    demo.add_argument("--target-hit-rate", type=float, default=0.99, help="solver target hit rate (default 0.99)")
+    demo.add_argument("--target-hit-rate", type=float, default=0.999, help="solver target hit rate (default 0.999)")
     demo.add_argument("--max-solver-size", type=int, default=6, help="largest partial solver (default 6)")
-    demo.add_argument("--max-candidates", type=int, default=40, help="search frontier per level (default 40)")
+    demo.add_argument("--max-candidates", type=int, default=10, help="search frontier per level (default 10)")
     demo.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     demo.set_defaults(run=_demo)
     return parser

@@ -540,11 +540,14 @@ class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
         ranges = [feature_ranges(np.ascontiguousarray(positives[groups == p]), pool.kinds, pool.tuples, axis) for p in people]
         lows = np.array([r[0] for r in ranges])
         highs = np.array([r[1] for r in ranges])
+        # Writable copies, as every other call passes (indexed pool arrays):
+        # the pool's read-only arrays would compile a second signature.
+        kinds, tuples = pool.kinds.copy(), pool.tuples.copy()
         for k, person in enumerate(people):
             others = np.arange(people.size) != k
             lo, hi = _widened_intervals(lows[others].min(axis=0), highs[others].max(axis=0), self.tolerance)
             reject, evaluable = rejection_matrix(
-                np.ascontiguousarray(positives[groups == person]), pool.kinds, pool.tuples, lo, hi, axis, True
+                np.ascontiguousarray(positives[groups == person]), kinds, tuples, lo, hi, axis, True
             )
             n_eval = evaluable.sum(axis=0)
             accepted = 1.0 - reject.sum(axis=0) / np.maximum(n_eval, 1)
@@ -570,7 +573,10 @@ class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
         pool = build_feature_pool(model.n_markers, self._kind_codes())
         with numba_threads(self.n_jobs):
             lower, upper = self._intervals(positives, pool, model.axis)
-            reject, _ = rejection_matrix(negatives, pool.kinds, pool.tuples, lower, upper, model.axis, False)
+            # Writable copies of the pool's arrays: one compiled signature (see _carries_over).
+            reject, _ = rejection_matrix(
+                negatives, pool.kinds.copy(), pool.tuples.copy(), lower, upper, model.axis, False
+            )
             carries_over = self._carries_over(positives, groups, pool, model.axis)
         return FeatureEvidence(model, pool, lower, upper, reject, np.asarray(wrong, dtype=bool), carries_over)
 

@@ -6,6 +6,10 @@ import sys
 import numpy as np
 import pytest
 
+from sklearn_mocap._kernels.boosting import feature_moments
+from sklearn_mocap._kernels.completion import complete_batch_with_outliers, occlusion_tie_break_batch, tie_break_batch
+from sklearn_mocap._kernels.forward import complete_batch_forward
+from sklearn_mocap._warmup import warm_completion_kernels
 from sklearn_mocap.cli import main
 
 
@@ -18,6 +22,24 @@ def test_demo_fits_labels_and_prints_the_table(capsys):
     for marker in ("LASI", "RTOE", "Average", "Overall"):
         assert marker in out
     assert "held-out frames" in out and "frames/s" in out
+
+
+def test_kernel_warmup_compiles_the_signatures_the_demo_calls(capsys):
+    """The demo's second process compiles the completion pass's kernels for the demo's argument types.
+
+    A kernel warmed with other types (a read-only array, another integer
+    width) would compile a second signature in the demo, and the warm-up
+    would save nothing.
+    """
+    warm_completion_kernels(2)
+    kernels = (complete_batch_forward, complete_batch_with_outliers, tie_break_batch, occlusion_tie_break_batch,
+               feature_moments)
+    warmed = {k.__name__: set(k.signatures) for k in kernels}
+    assert all(warmed.values()), warmed  # the warm-up reaches every one, the forward fallback too
+    assert main(["demo", "--people", "4", "--held-out", "1", "--frames", "60", "--max-solver-size", "3",
+                 "--max-candidates", "4"]) == 0
+    capsys.readouterr()
+    assert {k.__name__: set(k.signatures) for k in kernels} == warmed
 
 
 def test_demo_rejects_impossible_split(capsys):

@@ -77,7 +77,9 @@ def feature_moments(marker_points, kinds, tuples, axis):
     """Per-feature mean and standard deviation of the finite values over the rows.
 
     Two passes per feature (mean, then the squared deviations from it), so
-    a feature far from zero (a height in millimetres) keeps its precision.
+    a feature far from zero (a height in millimetres) keeps its precision;
+    the values are evaluated once and kept for the second pass (one inlined
+    ``feature_value``: each inlined copy adds seconds to the first compile).
 
     Returns
     -------
@@ -91,10 +93,12 @@ def feature_moments(marker_points, kinds, tuples, axis):
     std = np.full(n_features, np.nan)
     for f in prange(n_features):  # one feature per thread, as in feature_ranges
         t = tuples[f]
+        values = np.empty(n_rows)
         total = 0.0
         c = 0
         for r in range(n_rows):
             v = feature_value(kinds[f], marker_points[r], t[0], t[1], t[2], t[3], axis)
+            values[r] = v
             if np.isfinite(v):
                 total += v
                 c += 1
@@ -103,7 +107,7 @@ def feature_moments(marker_points, kinds, tuples, axis):
         m = total / c
         squares = 0.0
         for r in range(n_rows):
-            v = feature_value(kinds[f], marker_points[r], t[0], t[1], t[2], t[3], axis)
+            v = values[r]
             if np.isfinite(v):
                 squares += (v - m) * (v - m)
         mean[f] = m
