@@ -8,7 +8,7 @@ empty folder: first cold (as after ``pip install .``), then warm (the cache
 the first run wrote), and reports the wall time of each, the fit time and
 labeling speed the demo prints, and its accuracy line (the same on both runs).
 
-    python benchmarks/bench_demo.py      # about 5 minutes
+    python benchmarks/bench_demo.py      # about 2 minutes
 
 Results: ``benchmarks/results/demo.md`` (``--quick``: ``demo-quick.md``).
 """
@@ -75,7 +75,10 @@ def main(argv=None) -> int:
         "Each run a new process (`python -m sklearn_mocap demo" + (" " + " ".join(extra) if extra else "")
         + "`), numba's cache in a folder that is empty before the first run"
         " (`NUMBA_CACHE_DIR`), as after `pip install .`. Wall time: the whole command, from start to"
-        " exit; fit time and labeling speed as the demo prints them.",
+        " exit; fit time and labeling speed as the demo prints them. The demo starts a second process"
+        " that compiles the completion pass's kernels while it fits its ensemble"
+        " (`sklearn_mocap/_warmup.py`); the first run's labeling speed still includes loading or compiling"
+        " a kernel or two.",
         "",
         markdown_table(table, digits=1),
         "",
