@@ -21,6 +21,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin, _fit_context, clone
 from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
+from joblib import effective_n_jobs
 from sklearn.utils.parallel import Parallel, delayed
 from sklearn.utils.validation import check_is_fitted
 
@@ -159,6 +160,11 @@ def _merge(offsets, ensemble_labels, completion_labels, n_markers):
         n_markers,
     )
     return labels
+
+
+def _fit_completion(solver, arrays, groups, clutter):
+    """``solver`` fitted on one training set (a helper that ``Parallel`` can send to a worker)."""
+    return solver.fit(arrays, groups=groups, clutter=clutter)
 
 
 def _label_chunk(ensemble, completion, frames, mode):
@@ -345,10 +351,11 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         mining sees the markers and simulated ghosts only.
     random_state : int, RandomState instance or None, default=None
     n_jobs : int or None, default=None
-        Parallel candidate evaluation in ``fit`` and chunks of frames in
-        ``predict``/``transform`` (scikit-learn's ``Parallel``: a
-        ``joblib.parallel_backend('dask')`` spreads them over a cluster).
-        Results do not depend on it.
+        Parallel candidate evaluation in ``fit``, the completion solver and
+        its twin (which measures its confidence) fitted side by side, and
+        chunks of frames in ``predict``/``transform`` (scikit-learn's
+        ``Parallel``: a ``joblib.parallel_backend('dask')`` spreads them over
+        a cluster). Results do not depend on it.
     verbose : int, default=0
         Progress of the fit (the ensemble search prints its rounds).
 
@@ -491,20 +498,31 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
                 template = _default_completion_solver(model.n_markers, self.n_occlusions)
             else:
                 template = clone(self.completion_solver)
-            template.set_params(markers=model, subset=None, random_state=completion_seed, n_jobs=self.n_jobs)
+            template.set_params(markers=model, subset=None, random_state=completion_seed)
             if self.verbose:
                 print(f"[MarkerLabeler] fitting the completion solver on all {len(arrays)} frames")
             # All training people: the completion solver needs no held-out people of its own,
-            # and every person more widens what it accepts of new ones.
-            self.completion_ = clone(template).fit(arrays, groups=groups, clutter=clutter)
-            # Its confidence is measured by a twin that never saw the validation people.
+            # and every person more widens what it accepts of new ones. Its confidence is
+            # measured by a twin that never saw the validation people.
             fit_idx = self.ensemble_.fit_index_
-            twin = clone(template).fit(
-                arrays[fit_idx],
-                groups=None if groups is None else np.asarray(groups)[fit_idx],
-                clutter=None if clutter is None else [clutter[i] for i in fit_idx],
+            training_sets = [
+                (arrays, groups, clutter),
+                (
+                    arrays[fit_idx],
+                    None if groups is None else np.asarray(groups)[fit_idx],
+                    None if clutter is None else [clutter[i] for i in fit_idx],
+                ),
+            ]
+            # The two fits are independent: with two workers each runs in its own process on
+            # one thread (about half of a fit's time is in kernels that use one thread anyway).
+            n_workers = min(len(training_sets), effective_n_jobs(self.n_jobs))
+            inner_jobs = self.n_jobs if n_workers == 1 else 1
+            self.completion_, twin = Parallel(n_jobs=n_workers)(
+                delayed(_fit_completion)(clone(template).set_params(n_jobs=inner_jobs), *training)
+                for training in training_sets
             )
-            self.completion_hit_rates_ = self._measure_completion(twin)
+            self.completion_.set_params(n_jobs=self.n_jobs)
+            self.completion_hit_rates_ = self._measure_completion(twin.set_params(n_jobs=self.n_jobs))
         self.n_features_in_ = 3 * model.n_markers
         self.fit_seconds_ = time.perf_counter() - tic
         if self.verbose:

@@ -200,6 +200,10 @@ def test_n_jobs_does_not_change_the_result(people, split, held_out):
     many = frames * 2  # several chunks, so predict goes through Parallel
     for a, b in zip(one.predict(many), two.predict(many)):
         np.testing.assert_array_equal(a, b)
+    # With two workers the completion solver and its twin fit side by side, one thread each;
+    # the confidence measured on the twin is the same, and labeling uses the labeler's n_jobs.
+    np.testing.assert_array_equal(one.completion_hit_rates_, two.completion_hit_rates_)
+    assert two.completion_.n_jobs == 2 and one.completion_.n_jobs == 1
 
 
 def test_cross_validation_and_grid_search_by_person(people):
