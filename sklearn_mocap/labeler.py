@@ -18,10 +18,10 @@ import numbers
 import time
 
 import numpy as np
+from joblib import effective_n_jobs
 from sklearn.base import BaseEstimator, TransformerMixin, _fit_context, clone
 from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
-from joblib import effective_n_jobs
 from sklearn.utils.parallel import Parallel, delayed
 from sklearn.utils.validation import check_is_fitted
 
@@ -514,7 +514,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
                 ),
             ]
             # The two fits are independent: with two workers each runs in its own process on
-            # one thread (about half of a fit's time is in kernels that use one thread anyway).
+            # one thread (much of a fit's time is in steps that use one thread anyway).
             n_workers = min(len(training_sets), effective_n_jobs(self.n_jobs))
             inner_jobs = self.n_jobs if n_workers == 1 else 1
             self.completion_, twin = Parallel(n_jobs=n_workers)(
