@@ -19,8 +19,8 @@ model trained on one walk of 5 people from 66 to 85 %, none wrong
 (``benchmarks/results/completion.md``). ``--completion-mode`` (``label``,
 ``evaluate``) sets how the pass meets the ensemble's labels (see
 ``completion_mode`` of :class:`~sklearn_mocap.MarkerLabeler`): ``merge``, a
-model's default from ``train`` now, or ``fixed``, what a model saved before
-does unless told. ``--no-relaxed-search`` (``label``, ``evaluate``) turns off
+model's default from ``train`` now, ``fixed``, what a model saved before
+does unless told, or ``alone``, the pass's own labels without the ensemble's. ``--no-relaxed-search`` (``label``, ``evaluate``) turns off
 the pass's second search of the markers it leaves open, with every interval
 3 % wider and one check allowed to miss by a tenth of its width
 (``relaxed_margin``, ``relaxed_outlier_margin`` of
@@ -61,7 +61,8 @@ _RELAXED_SEARCH_HELP = (
 _COMPLETION_MODE_HELP = (
     "how the completion pass meets the ensemble's labels (MarkerLabeler(completion_mode=...)): merge = it "
     "labels every frame on its own and contradicting labels are left unlabeled (the default of a model "
-    "trained now), fixed = it keeps the ensemble's labels and labels around them (default: as saved)"
+    "trained now), fixed = it keeps the ensemble's labels and labels around them, alone = its own labels are "
+    "the answer (default: as saved)"
 )
 
 
@@ -358,7 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     label.add_argument("input", help="capture to label (C3D, TRC, CSV or TSV); its labels are discarded")
     label.add_argument("-o", "--output", required=True, help="labeled file: .c3d, .trc, .csv or .tsv")
     label.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
-    label.add_argument("--completion-mode", choices=["merge", "fixed"], help=_COMPLETION_MODE_HELP)
+    label.add_argument("--completion-mode", choices=["merge", "fixed", "alone"], help=_COMPLETION_MODE_HELP)
     label.add_argument("--relaxed-search", action=argparse.BooleanOptionalAction, help=_RELAXED_SEARCH_HELP)
     label.set_defaults(run=_label)
 
@@ -370,7 +371,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--ghosts", type=int, default=0, help="stray points added per frame (default 0)")
     evaluate.add_argument("--seed", type=int, default=0, help="random seed of the simulation (default 0)")
     evaluate.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
-    evaluate.add_argument("--completion-mode", choices=["merge", "fixed"], help=_COMPLETION_MODE_HELP)
+    evaluate.add_argument("--completion-mode", choices=["merge", "fixed", "alone"], help=_COMPLETION_MODE_HELP)
     evaluate.add_argument("--relaxed-search", action=argparse.BooleanOptionalAction, help=_RELAXED_SEARCH_HELP)
     evaluate.set_defaults(run=_evaluate)
 

@@ -114,14 +114,15 @@ def _complete(completion, frames, given, mode):
 
     ``mode="merge"``: the completion solver labels every frame on its own
     and its labels join the ensemble's in the labeling matrix
-    (:func:`_merge`). ``mode="fixed"``: the ensemble's labels stay fixed
-    and only the points still unlabeled are searched; a frame whose fixed
-    labels the verifier rejects is searched from scratch.
+    (:func:`_merge`). ``mode="alone"``: the same search, and its labels are
+    the answer (``given`` is not read). ``mode="fixed"``: the ensemble's
+    labels stay fixed and only the points still unlabeled are searched; a
+    frame whose fixed labels the verifier rejects is searched from scratch.
     """
     points, offsets = frames_to_csr(frames, check=False)
     n = completion.subset_.size
     flat_given = np.concatenate(given) if given else np.empty(0, dtype=np.int64)
-    # "merge" searches from no label (so nothing is fixed, and no frame is rejected for its fixed labels).
+    # "merge" and "alone" search from no label (nothing fixed, no frame rejected for its fixed labels).
     start = flat_given if mode == "fixed" else np.full(len(points), -1, dtype=np.int64)
     mask, local = completion._fixed_state(start, offsets)
     result = completion._complete_csr(points, offsets, mask, local, max_occluded=n)
@@ -230,7 +231,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     complete : bool, default=True
         Run the completion pass after the ensemble. Setting it to False on
         a labeler fitted with it labels with the ensemble alone.
-    completion_mode : {'merge', 'fixed'}, default='merge'
+    completion_mode : {'merge', 'fixed', 'alone'}, default='merge'
         How the completion pass meets the ensemble's labels. ``'merge'``:
         it searches every frame on its own, and its labels join the
         ensemble's as one more proposal of the labeling matrix (Sec. 4.3): a
@@ -248,7 +249,13 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         pass kept the ensemble's wrong labels and placed other markers
         around them; merged, the full search contradicts most of them), about
         15 % slower (the search has no labels to start from); raw clouds
-        0.789 -> 0.786 %, 87.92 -> 87.96 %.
+        0.789 -> 0.786 %, 87.92 -> 87.96 %. ``'alone'``: the same search as
+        ``'merge'``, and its labels are the answer (the ensemble's are not
+        consulted; ``predict_confidence`` still reports the solvers that
+        agree). On the same raw clouds ``'merge'`` -> ``'alone'``: wrong
+        labels 0.507 -> 0.445 %, recall 97.25 -> 97.39 %; on the paper's
+        4-occlusion frames 0.067 -> 0.066 %, 96.29 -> 96.29 %
+        (``benchmarks/results/completion-alone.md``).
         Only labeling reads it: it can be changed on a fitted labeler
         (``completion_hit_rates_`` stay as measured with the mode of the
         fit). Labelers saved before it existed load with ``'fixed'``.
@@ -406,7 +413,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         "target_hit_rate": [Interval(numbers.Real, 0, 1, closed="both"), "array-like"],
         "strategy": [StrOptions(set(STRATEGIES)), HasMethods(["search"])],
         "complete": ["boolean"],
-        "completion_mode": [StrOptions({"merge", "fixed"})],
+        "completion_mode": [StrOptions({"merge", "fixed", "alone"})],
         "n_occlusions": [Interval(numbers.Integral, 0, None, closed="left")],
         "max_solver_size": [None, Interval(numbers.Integral, 2, None, closed="left")],
         "verifier": [None, HasMethods(["fit", "predict"])],

@@ -140,6 +140,12 @@ def test_a_wrong_ensemble_label_does_not_spread(fitted, people, split):
         # completion_mode="fixed" keeps the ensemble's label and labels around it.
         kept = _complete(fitted.completion_, [frames[i]], [given], "fixed")[0]
         assert kept[truth[i] == toe].tolist() == [heel]
+        # completion_mode="alone" answers with the pass's own labels: the ensemble's mistake is not read.
+        np.testing.assert_array_equal(_complete(fitted.completion_, [frames[i]], [given], "alone")[0], truth[i])
+    # A labeler with completion_mode="alone" gives exactly the pass's labels, whatever its ensemble says.
+    own = pickle.loads(pickle.dumps(fitted)).set_params(completion_mode="alone")
+    for got, want in zip(own.predict(frames), alone):
+        np.testing.assert_array_equal(got, want)
 
 
 def test_a_labeler_saved_before_completion_mode_loads_with_the_fixed_labels(fitted, held_out):
