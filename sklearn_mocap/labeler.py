@@ -255,7 +255,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         agree). On the same raw clouds ``'merge'`` -> ``'alone'``: wrong
         labels 0.507 -> 0.445 %, recall 97.25 -> 97.39 %; on the paper's
         4-occlusion frames 0.067 -> 0.066 %, 96.29 -> 96.29 %
-        (``benchmarks/results/completion-alone.md``).
+        (``benchmarks/results/completion-modes.md``).
         Only labeling reads it: it can be changed on a fitted labeler
         (``completion_hit_rates_`` stay as measured with the mode of the
         fit). Labelers saved before it existed load with ``'fixed'``.
