@@ -20,7 +20,8 @@ model trained on one walk of 5 people from 66 to 85 %, none wrong
 ``evaluate``) sets how the pass meets the ensemble's labels (see
 ``completion_mode`` of :class:`~sklearn_mocap.MarkerLabeler`): ``merge``, a
 model's default from ``train`` now, ``fixed``, what a model saved before
-does unless told, or ``alone``, the pass's own labels without the ensemble's. ``--no-relaxed-search`` (``label``, ``evaluate``) turns off
+does unless told, or ``alone``, the pass's own labels without the
+ensemble's. ``--no-relaxed-search`` (``label``, ``evaluate``) turns off
 the pass's second search of the markers it leaves open, with every interval
 3 % wider and one check allowed to miss by a tenth of its width
 (``relaxed_margin``, ``relaxed_outlier_margin`` of
