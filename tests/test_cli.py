@@ -219,9 +219,13 @@ def test_completion_mode_is_set_on_the_saved_model(trained, capsys):
     assert _load_labeler(model).completion_mode == "merge"
     assert _load_labeler(model, completion_mode="fixed").completion_mode == "fixed"
     rates = _rates_of_new_person(
-        model, root, capsys, [], ["--completion-mode", "merge"], ["--completion-mode", "fixed"], options=["--occlusions", "4"]
+        model, root, capsys, [], ["--completion-mode", "merge"], ["--completion-mode", "fixed"],
+        ["--completion-mode", "alone"], options=["--occlusions", "4"],
     )
     assert rates[("--completion-mode", "merge")] == rates[()]
+    # This model's ensemble keeps no partial solver: merging adds no label to the pass's own.
+    assert not joblib.load(model).ensemble_.solvers_
+    assert rates[("--completion-mode", "alone")] == rates[()]
     with pytest.raises(SystemExit):
         main(["evaluate", str(model), str(_trial(root, "HC033A")), "--completion-mode", "nope"])
     assert "invalid choice" in capsys.readouterr().err
