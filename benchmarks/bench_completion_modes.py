@@ -8,11 +8,12 @@ in the labeling matrix), ``"alone"`` (the pass's labels are the answer),
 ``"fixed"`` (the pass keeps the ensemble's labels and labels around them),
 and ``complete=False`` (the ensemble alone, the paper's method). Frames:
 the paper's Table 3 frames (every complete frame of the held-out people, 4
-simulated occlusions, 3 draws; ``bench_paper.py``) and the peers' real raw
-clouds (800 a fold; ``bench_peers.py --max-frames 300 --max-real-frames 800``),
-with and without the probable mislabel HC040A14.
+simulated occlusions, 3 draws; ``bench_paper.py``), the peers' frames with 4
+occlusions and 1, 2, 3 ghost points (300 a fold) and their real raw clouds
+(800 a fold; ``bench_peers.py --max-frames 300 --max-real-frames 800``), with
+and without the probable mislabel HC040A14.
 
-    python benchmarks/bench_completion_modes.py     # about 6 minutes on 2 cores
+    python benchmarks/bench_completion_modes.py     # about 10 minutes on 2 cores
 
 Results: ``benchmarks/results/completion-modes.md`` and ``.csv``.
 """
@@ -59,11 +60,12 @@ def _frame_sets():
     def clean(condition):
         return trials[condition.source_index] != MISLABELED_TRIAL
 
-    return {
-        "Table 3 frames (4 occlusions)": (data3, folds3, condition_name(4, 0), every),
-        "real raw clouds": (data, folds, "real", every),
-        "real raw clouds without HC040A14": (data, folds, "real", clean),
-    }
+    sets = {"Table 3 frames (4 occlusions)": (data3, folds3, condition_name(4, 0), every)}
+    for ghosts in (1, 2, 3):
+        sets[f"4 occlusions + {ghosts} ghosts"] = (data, folds, condition_name(4, ghosts), every)
+    sets["real raw clouds"] = (data, folds, "real", every)
+    sets["real raw clouds without HC040A14"] = (data, folds, "real", clean)
+    return sets
 
 
 def main(argv=None) -> int:
