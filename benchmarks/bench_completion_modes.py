@@ -32,11 +32,9 @@ import pandas as pd
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from common import load_average, machine, markdown_table  # noqa: E402
+from common import labeling_rates, load_average, machine, markdown_table  # noqa: E402
 from fitted import fitted_labeler, training_clutter  # noqa: E402
 from frozen import MISLABELED_TRIAL, condition_name, gait_frozen_folds  # noqa: E402
-
-from sklearn_mocap.metrics import false_assignment_rate, false_occlusion_rate, present_recall  # noqa: E402
 
 N_MARKERS = 15
 #: label -> the labeler's parameters for it.
@@ -93,9 +91,7 @@ def main(argv=None) -> int:
         for mode, (truth, predicted) in pooled.items():
             rows.append({
                 "frames": frames_name, "mode": mode, "n frames": len(truth),
-                "FA %": 100 * false_assignment_rate(truth, predicted),
-                "FO %": 100 * false_occlusion_rate(truth, predicted, N_MARKERS),
-                "recall %": 100 * present_recall(truth, predicted),
+                **labeling_rates(truth, predicted, N_MARKERS),
             })
     table = pd.DataFrame(rows)
     args.output.mkdir(parents=True, exist_ok=True)

@@ -25,11 +25,11 @@ import numpy as np
 import pandas as pd
 from sklearn.model_selection import GroupKFold
 
-from common import cpu_model, markdown_table
+from common import cpu_model, labeling_rates, markdown_table
 
 from sklearn_mocap.datasets import gait_mcgill_path, load_gait
 from sklearn_mocap.ensemble import GeneticSearch, GreedyBottomUp, GreedyTopDown, PartialSolverEnsembleSearch
-from sklearn_mocap.metrics import false_assignment_rate, false_occlusion_rate, labeling_report, present_recall
+from sklearn_mocap.metrics import labeling_report
 from sklearn_mocap.simulation import simulate_frames
 
 BAD_TRIAL = "HC040A/Straight/HC040A14"
@@ -87,9 +87,7 @@ def main(argv=None):
             "fold": fold,
             "held-out people": " ".join(sorted(set(groups[test]))),
             "test frames": len(frames),
-            "FA %": 100 * false_assignment_rate(truth, pred),
-            "FO %": 100 * false_occlusion_rate(truth, pred, 15),
-            "recall %": 100 * present_recall(truth, pred),
+            **labeling_rates(truth, pred, 15),
             "solvers": len(sizes),
             "solver sizes": f"{min(sizes, default=0)}-{max(sizes, default=0)} (median {np.median(sizes) if sizes else 0:.0f})",
             "candidates": search.n_candidates_,

@@ -48,16 +48,11 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import load_average, machine, markdown_table  # noqa: E402
+from common import labeling_rates, load_average, machine, markdown_table  # noqa: E402
 from fitted import fitted_labeler, training_clutter  # noqa: E402
 from frozen import MISLABELED_TRIAL, condition_name, gait_frozen_folds  # noqa: E402
 
-from sklearn_mocap.metrics import (  # noqa: E402
-    false_assignment_rate,
-    false_occlusion_rate,
-    labeling_report,
-    present_recall,
-)
+from sklearn_mocap.metrics import labeling_report  # noqa: E402
 
 #: The paper's target hit rates (columns of its Tables 4 and 5).
 TARGETS = (0.99, 0.999, 0.9999, 0.99999)
@@ -100,14 +95,6 @@ def with_completion(labeler, donor):
     labeler.completion_ = donor.completion_
     labeler.completion_hit_rates_ = donor.completion_hit_rates_
     return labeler.set_params(complete=True)
-
-
-def rates(truth, predicted, n_markers):
-    return {
-        "FA %": 100 * false_assignment_rate(truth, predicted),
-        "FO %": 100 * false_occlusion_rate(truth, predicted, n_markers),
-        "recall %": 100 * present_recall(truth, predicted),
-    }
 
 
 def label_folds(folds, data, targets, occlusions, n_jobs, verbose):
@@ -194,7 +181,7 @@ def sensitivity(labeled, targets, occlusions, n_markers):
                     i, j = OCCLUSIONS.index(k), TARGETS.index(target)
                     paper = {"paper FA %": PAPER_FA[i, j], "paper FO %": PAPER_FO[i, j]}
                 rows.append({"target": target, "occlusions": k, "completion": "on" if complete else "off",
-                             "frames": len(truth), **rates(truth, predicted, n_markers), **paper})
+                             "frames": len(truth), **labeling_rates(truth, predicted, n_markers), **paper})
     return pd.DataFrame(rows)
 
 

@@ -51,18 +51,12 @@ from threadpoolctl import threadpool_limits
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import cpu_model, load_average, machine, markdown_table  # noqa: E402
+from common import cpu_model, labeling_rates, load_average, machine, markdown_table  # noqa: E402
 from fitted import CachedMarkerLabeler, training_clutter  # noqa: E402
 from frozen import MISLABELED_TRIAL, condition_name, gait_frozen_folds  # noqa: E402
 from peers import DistanceRangeTemplate, PointClassifierHungarian, TemplateHungarian  # noqa: E402
 
-from sklearn_mocap.metrics import (  # noqa: E402
-    false_assignment_rate,
-    false_occlusion_rate,
-    ghost_rejection_rate,
-    labeling_report,
-    present_recall,
-)
+from sklearn_mocap.metrics import ghost_rejection_rate, labeling_report  # noqa: E402
 from sklearn_mocap.utils import numba_threads  # noqa: E402
 
 #: name -> factory(seed) of an unfitted labeler. Add yours here.
@@ -98,9 +92,7 @@ WARM_UP_FRAMES = 20
 def _scores(truth, predicted) -> dict:
     """The four rates, in %, of one set of frames."""
     return {
-        "FA %": 100 * false_assignment_rate(truth, predicted),
-        "FO %": 100 * false_occlusion_rate(truth, predicted, N_MARKERS),
-        "recall %": 100 * present_recall(truth, predicted),
+        **labeling_rates(truth, predicted, N_MARKERS),
         "ghost rejection %": 100 * ghost_rejection_rate(truth, predicted),
     }
 

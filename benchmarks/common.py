@@ -1,4 +1,4 @@
-"""What the benchmark scripts share: the machine line of a report and Markdown tables."""
+"""What the benchmark scripts share: the machine line of a report, Markdown tables, the labeling rates."""
 
 from __future__ import annotations
 
@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from sklearn_mocap.metrics import false_assignment_rate, false_occlusion_rate, present_recall
 
 
 def cpu_model() -> str:
@@ -47,3 +49,12 @@ def markdown_table(frame: pd.DataFrame, digits: int = 2, index: bool = False) ->
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
     return "\n".join(lines)
+
+
+def labeling_rates(truth, predicted, n_markers: int) -> dict:
+    """FA, FO and recall of present markers, in %, of labeled frames (the paper's Table 3 measures)."""
+    return {
+        "FA %": 100 * false_assignment_rate(truth, predicted),
+        "FO %": 100 * false_occlusion_rate(truth, predicted, n_markers),
+        "recall %": 100 * present_recall(truth, predicted),
+    }
