@@ -44,6 +44,9 @@ from pathlib import Path
 
 import numpy as np
 
+# The package's __init__ imports the labeler already: this adds nothing to start-up.
+from .labeler import _COMPLETION_MODES
+
 #: Extensions the commands read and write.
 _READABLE = (".c3d", ".trc", ".csv", ".tsv")
 
@@ -360,7 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     label.add_argument("input", help="capture to label (C3D, TRC, CSV or TSV); its labels are discarded")
     label.add_argument("-o", "--output", required=True, help="labeled file: .c3d, .trc, .csv or .tsv")
     label.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
-    label.add_argument("--completion-mode", choices=["merge", "fixed", "alone"], help=_COMPLETION_MODE_HELP)
+    label.add_argument("--completion-mode", choices=_COMPLETION_MODES, help=_COMPLETION_MODE_HELP)
     label.add_argument("--relaxed-search", action=argparse.BooleanOptionalAction, help=_RELAXED_SEARCH_HELP)
     label.set_defaults(run=_label)
 
@@ -372,7 +375,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--ghosts", type=int, default=0, help="stray points added per frame (default 0)")
     evaluate.add_argument("--seed", type=int, default=0, help="random seed of the simulation (default 0)")
     evaluate.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
-    evaluate.add_argument("--completion-mode", choices=["merge", "fixed", "alone"], help=_COMPLETION_MODE_HELP)
+    evaluate.add_argument("--completion-mode", choices=_COMPLETION_MODES, help=_COMPLETION_MODE_HELP)
     evaluate.add_argument("--relaxed-search", action=argparse.BooleanOptionalAction, help=_RELAXED_SEARCH_HELP)
     evaluate.set_defaults(run=_evaluate)
 

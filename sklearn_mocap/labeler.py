@@ -86,6 +86,8 @@ _COMPLETION_RELAXED_OUTLIER_MARGIN = 0.10
 _COMPLETION_OCCLUSION_TIE_BREAK = 0.15
 #: MarkerLabeler parameters newer than its first saved models, with the behaviour those had.
 _PARAMETERS_ADDED_LATER = {"completion_mode": "fixed"}
+#: The values of ``completion_mode`` (the command line offers the same).
+_COMPLETION_MODES = ("merge", "fixed", "alone")
 
 
 def _default_completion_solver(n_markers, n_occlusions, **params):
@@ -413,7 +415,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         "target_hit_rate": [Interval(numbers.Real, 0, 1, closed="both"), "array-like"],
         "strategy": [StrOptions(set(STRATEGIES)), HasMethods(["search"])],
         "complete": ["boolean"],
-        "completion_mode": [StrOptions({"merge", "fixed", "alone"})],
+        "completion_mode": [StrOptions(set(_COMPLETION_MODES))],
         "n_occlusions": [Interval(numbers.Integral, 0, None, closed="left")],
         "max_solver_size": [None, Interval(numbers.Integral, 2, None, closed="left")],
         "verifier": [None, HasMethods(["fit", "predict"])],
