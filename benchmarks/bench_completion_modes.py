@@ -72,14 +72,19 @@ def main(argv=None) -> int:
     parser.add_argument("--output", type=Path, default=HERE / "results")
     args = parser.parse_args(argv)
     started, load_before, clock = datetime.now(), load_average(), time.perf_counter()
-    rows = []
+    rows, labelers = [], {}
     for frames_name, (data, folds, condition_key, keep) in _frame_sets().items():
         pooled = {mode: ([], []) for mode in MODES}
         for fold in folds:
-            labeler = fitted_labeler(
-                data.marker_arrays[fold.train_index], np.asarray(data.groups)[fold.train_index],
-                clutter=training_clutter(data, fold.train_index), random_state=fold.fold, n_jobs=args.n_jobs,
-            ).set_params(n_jobs=args.n_jobs)
+            # Every frame set comes from the same gait-mcgill load and the same person split:
+            # each fold's labeler is loaded (and its training clutter gathered) once.
+            key = (fold.fold, fold.train_index.tobytes())
+            if key not in labelers:
+                labelers[key] = fitted_labeler(
+                    data.marker_arrays[fold.train_index], np.asarray(data.groups)[fold.train_index],
+                    clutter=training_clutter(data, fold.train_index), random_state=fold.fold, n_jobs=args.n_jobs,
+                ).set_params(n_jobs=args.n_jobs)
+            labeler = labelers[key]
             condition = fold.conditions[condition_key]
             chosen = np.flatnonzero(keep(condition))
             frames = [condition.frames[i] for i in chosen]
