@@ -2,14 +2,15 @@
 
 It chains what the other modules build: a
 :class:`~sklearn_mocap.ensemble.PartialSolverEnsembleSearch` (the paper's
-method, Sec. 4) labels every frame through the labeling matrix, and a
-*completion* pass (beyond the paper) gives a second chance to every marker
-the ensemble left occluded: an occlusion-tolerant search over the model's
-full verifier (:meth:`~sklearn_mocap.solver.PartialSolver.complete`) labels
-the frame on its own, and its labels join the ensemble's in the labeling
-matrix, so that a label stands only where the two do not contradict each
-other (``completion_mode="fixed"``: the search keeps the ensemble's labels
-fixed and searches only the points still unlabeled).
+method, Sec. 4), whose partial solvers label every frame through the
+labeling matrix, and a *completion* pass (beyond the paper): an
+occlusion-tolerant search over the model's full verifier
+(:meth:`~sklearn_mocap.solver.PartialSolver.complete`) that labels every
+frame on its own. By default its labels are the answer
+(``completion_mode="alone"``; measured better on people not trained on than
+joining them with the ensemble's, ``"merge"``, or keeping the ensemble's
+fixed, ``"fixed"``). The ensemble gives the confidence evidence, and with
+``complete=False`` it is the answer (the paper's method).
 """
 
 from __future__ import annotations
@@ -123,7 +124,7 @@ def _complete(completion, frames, given, mode):
     """
     points, offsets = frames_to_csr(frames, check=False)
     n = completion.subset_.size
-    flat_given = np.concatenate(given) if given else np.empty(0, dtype=np.int64)
+    flat_given = np.concatenate(given) if given else np.empty(0, dtype=np.int64)  # None: "alone" reads none
     # "merge" and "alone" search from no label (nothing fixed, no frame rejected for its fixed labels).
     start = flat_given if mode == "fixed" else np.full(len(points), -1, dtype=np.int64)
     mask, local = completion._fixed_state(start, offsets)
@@ -170,12 +171,17 @@ def _fit_completion(solver, arrays, groups, clutter):
     return solver.fit(arrays, groups=groups, clutter=clutter)
 
 
-def _label_chunk(ensemble, completion, frames, mode):
+def _label_chunk(ensemble, completion, frames, mode, evidence=True):
     """Labels and their evidence for one chunk of validated frames (``mode``: see :func:`_complete`).
 
     ``source`` tells, per point, where its label comes from: 0 none, 1 the
-    ensemble, 2 the completion pass.
+    ensemble, 2 the completion pass. Without ``evidence``, a pass ``alone``
+    labels the frames without running the ensemble (whose labels it does
+    not read; only the evidence of :meth:`MarkerLabeler.predict_confidence`
+    needs them), and ``n_agree``, ``best`` and ``source`` are ``None``.
     """
+    if completion is not None and mode == "alone" and not evidence:
+        return _complete(completion, frames, None, mode), None, None, None
     labels, n_agree, best = ensemble.predict(frames, return_evidence=True)
     source = [np.where(lab >= 0, 1, 0).astype(np.int8) for lab in labels]
     if completion is not None and frames:
@@ -197,11 +203,12 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     coordinates as a table, NaN for markers declared occluded, so that a
     Pipeline can go from raw clouds to any scikit-learn model.
 
-    Labeling runs the ensemble of partial solvers of
+    Labeling runs, with ``complete=True``, a completion pass (see
+    :meth:`~sklearn_mocap.solver.PartialSolver.complete`) whose labels are
+    the answer or meet those of the ensemble of partial solvers of
     :class:`~sklearn_mocap.ensemble.PartialSolverEnsembleSearch` (its
-    proposals merged through the labeling matrix) and, with
-    ``complete=True``, a completion pass for the markers it left occluded
-    (see :meth:`~sklearn_mocap.solver.PartialSolver.complete`): a search
+    proposals merged through the labeling matrix; see ``completion_mode``),
+    and with ``complete=False`` that ensemble alone. The pass is a search
     over the full model's verifier, in which a marker gets a point where
     every best labeling the verifier accepts gives it that point; where the
     best labelings label the same markers with different points (a marker
@@ -210,9 +217,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     different markers but place every point, the one most typical of the
     training frames); markers it leaves
     unlabeled are searched once more with every interval a little wider (a
-    new person's true labeling often fails a check by a hair). Its labels
-    and the ensemble's are merged by the labeling matrix's rules (see
-    ``completion_mode``).
+    new person's true labeling often fails a check by a hair).
 
     Parameters
     ----------
@@ -233,9 +238,12 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     complete : bool, default=True
         Run the completion pass after the ensemble. Setting it to False on
         a labeler fitted with it labels with the ensemble alone.
-    completion_mode : {'merge', 'fixed', 'alone'}, default='merge'
-        How the completion pass meets the ensemble's labels. ``'merge'``:
-        it searches every frame on its own, and its labels join the
+    completion_mode : {'alone', 'merge', 'fixed'}, default='alone'
+        How the completion pass meets the ensemble's labels. ``'alone'``:
+        the pass searches every frame on its own and its labels are the
+        answer (``predict`` does not run the ensemble;
+        ``predict_confidence`` still reports the partial solvers that agree
+        with a label). ``'merge'``: the same search, and its labels join the
         ensemble's as one more proposal of the labeling matrix (Sec. 4.3): a
         label that both give, or that one gives and the other leaves open,
         stands; a marker they put on different points and a point they give
@@ -243,24 +251,24 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         labels stay fixed and only the points still unlabeled are searched
         (a frame whose fixed labels the full verifier rejects is searched
         from scratch), so that a wrong label of the ensemble is kept and
-        the pass labels the rest of the frame around it. Measured on
-        gait-mcgill (the peers' frames of ``benchmarks/bench_peers.py``:
-        people not trained on, 4 folds, 300 frames with 4 occlusions and 800
-        raw clouds per fold), ``'fixed'`` -> ``'merge'``: 4 occlusions,
-        wrong labels 0.345 -> 0.110 % at recall 89.69 -> 89.77 % (the fixed
-        pass kept the ensemble's wrong labels and placed other markers
-        around them; merged, the full search contradicts most of them), about
-        15 % slower (the search has no labels to start from); raw clouds
-        0.789 -> 0.786 %, 87.92 -> 87.96 %. ``'alone'``: the same search as
-        ``'merge'``, and its labels are the answer (the ensemble's are not
-        consulted; ``predict_confidence`` still reports the solvers that
-        agree). On the same raw clouds ``'merge'`` -> ``'alone'``: wrong
-        labels 0.507 -> 0.445 %, recall 97.25 -> 97.39 %; on the paper's
-        4-occlusion frames 0.067 -> 0.066 %, 96.29 -> 96.29 %
-        (``benchmarks/results/completion-modes.md``).
-        Only labeling reads it: it can be changed on a fitted labeler
-        (``completion_hit_rates_`` stay as measured with the mode of the
-        fit). Labelers saved before it existed load with ``'fixed'``.
+        the pass labels the rest of the frame around it.
+        Measured on gait-mcgill, people not trained on, each fold's labeler
+        on the same frames (``benchmarks/results/completion-modes.md``),
+        ``'merge'`` -> ``'alone'``: real raw clouds, wrong labels 0.507 ->
+        0.445 %, recall 97.25 -> 97.39 %; the paper's 4-occlusion frames
+        0.067 -> 0.066 %, 96.29 -> 96.29 %; 4 occlusions and 1 to 3 ghosts
+        0.68 / 1.32 / 2.27 -> 0.59 / 1.01 / 1.82 %, recall 85.8 / 84.3 /
+        83.2 -> 86.2 / 85.1 / 84.6 %. The pass searches every frame from
+        scratch in both modes, so the ensemble's only effect on a merged
+        answer is its labels on new people, which are more often wrong than
+        the pass's (and a contradiction leaves both unlabeled); ``'fixed'``
+        is worse than both (Table 3 frames 0.172 %, raw clouds 0.621 %).
+        So with the default the ensemble (``target_hit_rate``, ``strategy``,
+        ``max_solver_size``, ``verifier``) shapes ``predict_confidence``'s
+        evidence and what ``complete=False`` or the other modes answer, not
+        the labels. Only labeling reads it: it can be changed on a fitted
+        labeler (``completion_hit_rates_`` stay as measured with the mode of
+        the fit). Labelers saved before it existed load with ``'fixed'``.
     n_occlusions : int, default=4
         Occlusions simulated per frame when hit rates are measured and when
         hard negatives are mined.
@@ -433,7 +441,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         target_hit_rate=0.9999,
         strategy="greedy-bottom-up",
         complete=True,
-        completion_mode="merge",
+        completion_mode="alone",
         n_occlusions=4,
         max_solver_size=6,
         verifier=None,
@@ -553,7 +561,8 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(total > 0, right / np.maximum(total, 1), np.nan)
 
-    def _label(self, X):
+    def _label(self, X, evidence=True):
+        """Labels, and with ``evidence`` their evidence (see :func:`_label_chunk`), of every frame of ``X``."""
         check_is_fitted(self)
         frames = check_frames(X)
         if not frames:
@@ -562,12 +571,16 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         # complete=False on a fitted labeler labels with the ensemble alone (the paper's method).
         completion = self.completion_ if self.complete else None
         if len(chunks) == 1:
-            outputs = [_label_chunk(self.ensemble_, completion, chunks[0], self.completion_mode)]
+            outputs = [_label_chunk(self.ensemble_, completion, chunks[0], self.completion_mode, evidence)]
         else:
             outputs = Parallel(n_jobs=self.n_jobs)(
-                delayed(_label_chunk)(self.ensemble_, completion, chunk, self.completion_mode) for chunk in chunks
+                delayed(_label_chunk)(self.ensemble_, completion, chunk, self.completion_mode, evidence)
+                for chunk in chunks
             )
-        return tuple([row for out in outputs for row in out[k]] for k in range(4))
+        # Without evidence, a pass alone returns labels only (None for the rest).
+        return tuple(
+            None if outputs[0][k] is None else [row for out in outputs for row in out[k]] for k in range(4)
+        )
 
     def predict(self, X):
         """Label every point of every frame.
@@ -584,7 +597,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
             Marker index of every point, ``-1`` for points left unlabeled.
             Every input point comes back exactly once, in its order.
         """
-        return self._label(X)[0]
+        return self._label(X, evidence=False)[0]
 
     def predict_confidence(self, X):
         """Labels with a confidence per label, from the evidence behind it.

@@ -208,24 +208,24 @@ def test_relaxed_search_labels_more_of_a_new_persons_raw_clouds(trained, capsys)
 
 @pytest.mark.real_data
 def test_completion_mode_is_set_on_the_saved_model(trained, capsys):
-    # train saves completion_mode='merge'; label and evaluate keep it unless --completion-mode says
-    # otherwise, and both modes run on a real trial.
+    # train saves completion_mode='alone'; label and evaluate keep it unless --completion-mode says
+    # otherwise, and every mode runs on a real trial.
     import joblib
 
     from sklearn_mocap.cli import _load_labeler
 
     model, root = trained
-    assert joblib.load(model).completion_mode == "merge"
-    assert _load_labeler(model).completion_mode == "merge"
+    assert joblib.load(model).completion_mode == "alone"
+    assert _load_labeler(model).completion_mode == "alone"
     assert _load_labeler(model, completion_mode="fixed").completion_mode == "fixed"
     rates = _rates_of_new_person(
         model, root, capsys, [], ["--completion-mode", "merge"], ["--completion-mode", "fixed"],
         ["--completion-mode", "alone"], options=["--occlusions", "4"],
     )
-    assert rates[("--completion-mode", "merge")] == rates[()]
+    assert rates[("--completion-mode", "alone")] == rates[()]
     # This model's ensemble keeps no partial solver: merging adds no label to the pass's own.
     assert not joblib.load(model).ensemble_.solvers_
-    assert rates[("--completion-mode", "alone")] == rates[()]
+    assert rates[("--completion-mode", "merge")] == rates[()]
     with pytest.raises(SystemExit):
         main(["evaluate", str(model), str(_trial(root, "HC033A")), "--completion-mode", "nope"])
     assert "invalid choice" in capsys.readouterr().err

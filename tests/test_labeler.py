@@ -143,9 +143,11 @@ def test_a_wrong_ensemble_label_does_not_spread(fitted, people, split):
         # completion_mode="alone" answers with the pass's own labels: the ensemble's mistake is not read.
         np.testing.assert_array_equal(_complete(fitted.completion_, [frames[i]], [given], "alone")[0], truth[i])
     # A labeler with completion_mode="alone" gives exactly the pass's labels, whatever its ensemble says.
+    # predict does not run the ensemble then; predict_confidence, which reads its evidence, answers the same.
     own = pickle.loads(pickle.dumps(fitted)).set_params(completion_mode="alone")
-    for got, want in zip(own.predict(frames), alone):
+    for got, with_evidence, want in zip(own.predict(frames), own.predict_confidence(frames)[0], alone):
         np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(with_evidence, want)
 
 
 def test_a_labeler_saved_before_completion_mode_loads_with_the_fixed_labels(fitted, held_out):
