@@ -16,6 +16,16 @@ unassigned), and looks for the labelings with the most markers assigned:
   more markers occluded than allowed is pruned. So every labeling with the
   most markers assigned (at least ``min_markers``) is found, and a frame
   with its markers all present costs what the strict search costs;
+* in a round that allows occlusions (and a frame of at most 64 points),
+  every marker still to search keeps a *domain*, a bit per point: the free
+  points that pass its two-marker checks (distances, height differences,
+  elevations) with every marker that has a point. Only its domain's points
+  are tried, and a branch is cut where the markers left cannot reach the
+  round's number of labels (fewer of them with a non-empty domain, or fewer
+  points in their domains, than labels to go). A marker wrongly declared
+  occluded leaves its point to markers that cannot take it: that branch
+  ends at once instead of at the last depth (gait-mcgill frames with 4
+  occlusions: 13,142 -> 2,484 nodes a frame, same labels);
 * the answer is what every best labeling agrees on (the labeling matrix's
   rule, Sec. 4.3, over the solutions of one search): a marker gets a point
   only when all of them give it that point, else it is declared occluded.
@@ -31,7 +41,9 @@ indices, ``-1`` unused), and the hard rule applies (one rejection prunes;
 The checks close per frame: a feature is checked at the depth of the last of
 its markers the search assigns, in the priority order ``check_order``
 (features checked at the same depth keep that order, so the solver's own
-schedule, most rejecting per cost first, carries over). A depth's candidate
+schedule, most rejecting per cost first, carries over); a depth lists the
+checks over no marker declared occluded again only where the markers
+declared occluded above it changed. A depth's candidate
 points are windowed by its first closing distance or similarity ratio whose
 other markers are assigned, as in the strict search.
 
@@ -112,10 +124,108 @@ def _all_fixed(fixed, n_fixed, min_markers, solutions):
 
 
 @njit(cache=True)
+def marker_partners(kinds, tuples, n_markers):
+    """Per marker, the markers it shares two-marker checks with, and those checks: the table of the domains.
+
+    Returns ``(partner_ptr, partner_marker, check_ptr, check_feature,
+    check_first, entry_of)``: marker ``m``'s partners are the entries
+    ``partner_ptr[m]:partner_ptr[m + 1]``; entry ``e`` is marker
+    ``partner_marker[e]``, and its checks with ``m`` are the features
+    ``check_feature[check_ptr[e]:check_ptr[e + 1]]`` (``check_first``: ``m``
+    is the feature's first marker); ``entry_of[m, b]`` is the entry of
+    ``b`` among ``m``'s partners, ``-1`` for none.
+    """
+    n_features = kinds.shape[0]
+    shared = np.zeros((n_markers, n_markers), dtype=np.int64)
+    for f in range(n_features):
+        a, b = tuples[f, 0], tuples[f, 1]
+        if tuples[f, 2] < 0 and a >= 0 and b >= 0 and a != b:
+            shared[a, b] += 1
+            shared[b, a] += 1
+    partner_ptr = np.zeros(n_markers + 1, dtype=np.int64)
+    for m in range(n_markers):
+        partner_ptr[m + 1] = partner_ptr[m]
+        for b in range(n_markers):
+            if shared[m, b] > 0:
+                partner_ptr[m + 1] += 1
+    n_entries = partner_ptr[n_markers]
+    partner_marker = np.empty(n_entries, dtype=np.int64)
+    check_ptr = np.zeros(n_entries + 1, dtype=np.int64)
+    entry_of = np.full((n_markers, n_markers), -1, dtype=np.int64)
+    e = 0
+    for m in range(n_markers):
+        for b in range(n_markers):
+            if shared[m, b] > 0:
+                partner_marker[e] = b
+                entry_of[m, b] = e
+                check_ptr[e + 1] = check_ptr[e] + shared[m, b]
+                e += 1
+    check_feature = np.empty(check_ptr[n_entries], dtype=np.int64)
+    check_first = np.empty(check_ptr[n_entries], dtype=np.bool_)
+    filled = check_ptr[:-1].copy()
+    for f in range(n_features):
+        a, b = tuples[f, 0], tuples[f, 1]
+        if tuples[f, 2] < 0 and a >= 0 and b >= 0 and a != b:
+            for m, other, first in ((a, b, True), (b, a, False)):
+                e = entry_of[m, other]
+                check_feature[filled[e]] = f
+                check_first[filled[e]] = first
+                filled[e] += 1
+    return partner_ptr, partner_marker, check_ptr, check_feature, check_first, entry_of
+
+
+@njit(cache=True)
+def _pair_mask(e, q, cloud, dist, n_points, partners, kinds, lower, upper, axis):
+    """The points partner entry ``e``'s marker may take with its partner at ``q``: a bit per point.
+
+    Bit ``p`` is set when every two-marker check between the entry's marker
+    (see :func:`marker_partners`) at ``p`` and its partner at ``q`` passes.
+    """
+    check_ptr, check_feature, check_first = partners[2], partners[3], partners[4]
+    bits = np.uint64(0)
+    for p in range(n_points):
+        if p == q:
+            continue
+        ok = True
+        for c in range(check_ptr[e], check_ptr[e + 1]):
+            f = check_feature[c]
+            if check_first[c]:
+                v = _value(kinds[f], cloud, dist, n_points, p, q, -1, -1, axis)
+            else:
+                v = _value(kinds[f], cloud, dist, n_points, q, p, -1, -1, axis)
+            if not (v >= lower[f] and v <= upper[f]):
+                ok = False
+                break
+        if ok:
+            bits |= np.uint64(1) << np.uint64(p)
+    return bits
+
+
+@njit(cache=True, inline="always")
+def _cached_mask(e, q, cloud, dist, n_points, partners, kinds, lower, upper, axis, masks, mask_ready):
+    """:func:`_pair_mask`, computed the first time a frame needs it."""
+    slot = e * n_points + q
+    if not mask_ready[slot]:
+        masks[slot] = _pair_mask(e, q, cloud, dist, n_points, partners, kinds, lower, upper, axis)
+        mask_ready[slot] = True
+    return masks[slot]
+
+
+@njit(cache=True, inline="always")
+def _n_bits(x):
+    n = 0
+    while x:
+        x &= x - np.uint64(1)
+        n += 1
+    return n
+
+
+@njit(cache=True)
 def _complete_into(
     cloud, candidates, fixed, order, check_order, kinds, tuples, lower, upper, axis, min_markers, max_occluded,
-    node_budget, outer_lower, outer_upper, max_outliers, dist, nbr, nbd, sorted_row, assign, used, depth_marker,
-    position, close_ptr, close_idx, cursor, end, row, skipped, outliers_at, consensus, solutions,
+    node_budget, outer_lower, outer_upper, max_outliers, partners, dist, nbr, nbd, sorted_row, assign, used,
+    depth_marker, position, close_ptr, close_idx, cursor, end, row, skipped, outliers_at, masks, mask_ready,
+    domain, active, n_active, active_key, consensus, solutions,
 ):
     """Search one frame in caller-owned buffers; returns ``(best, n_best, nodes, status)``.
 
@@ -124,7 +234,15 @@ def _complete_into(
     ``-1`` elsewhere. ``solutions`` receives the first best labelings (rows).
     Up to ``max_outliers`` checks of a labeling may fail ``lower``, ``upper``
     where they pass ``outer_lower``, ``outer_upper`` (``outliers_at[d]``:
-    how many the choice at depth ``d`` used).
+    how many the choice at depth ``d`` used). ``partners`` is
+    :func:`marker_partners`'s table. In a frame of at most 64 points, a
+    round that allows occlusions keeps a *domain* per depth: the free points
+    that pass every two-marker check with the markers assigned so far
+    (``masks``: :func:`_pair_mask`, computed when first needed and kept for
+    the frame, ``mask_ready``). Only those
+    points are tried, and a branch is cut where the markers left cannot
+    reach the round's number of labels with them (fewer markers with a
+    point left, or fewer points some marker can take, than labels to go).
     """
     n_points = cloud.shape[0]
     n_markers = fixed.shape[0]
@@ -158,6 +276,12 @@ def _complete_into(
     # Windows must hold every point a check may still accept: the outer intervals where outliers are allowed.
     window_lower = outer_lower if max_outliers > 0 else lower
     window_upper = outer_upper if max_outliers > 0 else upper
+    partner_ptr, partner_marker, entry_of = partners[0], partners[1], partners[5]
+    for k in range(partner_ptr[n_markers] * n_points):
+        mask_ready[k] = False
+    one = np.uint64(1)
+    for d in range(n_markers):
+        active_key[d] = -1  # no list yet
     n_outliers = 0
     for c in range(n_features):
         f = check_order[c]
@@ -195,6 +319,8 @@ def _complete_into(
         best = n_fixed + n_depths - allowed
         if best < min_markers:
             break
+        # Domains where a round allows occlusions (a frame without any is cheap as it is).
+        domains = allowed > 0 and n_points <= 64
         n_best = 0
         n_assigned = 0
         depth = 0
@@ -214,21 +340,81 @@ def _complete_into(
                     depth -= 1
                     entering = False
                     continue
+                if domains:
+                    # This depth's domains: the level above's, narrowed by the choice made there.
+                    level = depth * n_markers
+                    if depth == 0:
+                        free = np.uint64(0)
+                        for q in range(n_points):
+                            if candidates[q] and not used[q]:
+                                free |= one << np.uint64(q)
+                        for d in range(n_depths):
+                            m = depth_marker[d]
+                            bits = free
+                            for e in range(partner_ptr[m], partner_ptr[m + 1]):
+                                q = assign[partner_marker[e]]  # a fixed marker's point
+                                if q >= 0:
+                                    bits &= _cached_mask(e, q, cloud, dist, n_points, partners, kinds, window_lower,
+                                                         window_upper, axis, masks, mask_ready)
+                            domain[m] = bits
+                    else:
+                        above = depth_marker[depth - 1]
+                        q = assign[above]
+                        for d in range(depth, n_depths):
+                            m = depth_marker[d]
+                            bits = domain[level - n_markers + m]
+                            if q >= 0:
+                                bits &= ~(one << np.uint64(q))
+                                e = entry_of[m, above]
+                                if e >= 0:
+                                    bits &= _cached_mask(e, q, cloud, dist, n_points, partners, kinds, window_lower,
+                                                         window_upper, axis, masks, mask_ready)
+                            domain[level + m] = bits
+                    union = np.uint64(0)
+                    n_open = 0
+                    for d in range(depth, n_depths):
+                        bits = domain[level + depth_marker[d]]
+                        if bits:
+                            n_open += 1
+                            union |= bits
+                    reach = _n_bits(union)
+                    if n_open < reach:
+                        reach = n_open
+                    if n_fixed + n_assigned + reach < best:
+                        depth -= 1
+                        entering = False
+                        continue
+                # The checks closing here over no marker declared occluded, listed again only
+                # where the markers declared occluded above differ from the last list's.
+                key = 0
+                if n_depths <= 62:
+                    for d in range(depth):
+                        if assign[depth_marker[d]] < 0:
+                            key |= 1 << d
+                else:
+                    key = -2  # more depths than a key has bits: list every time
+                if key < 0 or key != active_key[depth]:
+                    n = 0
+                    for c in range(close_ptr[depth], close_ptr[depth + 1]):
+                        f = close_idx[c]
+                        open_marker = False
+                        for slot in range(4):
+                            t = tuples[f, slot]
+                            if t >= 0 and t != marker and assign[t] < 0:
+                                open_marker = True
+                        if not open_marker:
+                            active[depth * n_features + n] = f
+                            n += 1
+                    n_active[depth] = n
+                    active_key[depth] = key
                 skipped[depth] = False
                 outliers_at[depth] = 0
                 cursor[depth] = 0
                 end[depth] = n_points
                 row[depth] = -1
-                for c in range(close_ptr[depth], close_ptr[depth + 1]):
-                    f = close_idx[c]
+                for c in range(depth * n_features, depth * n_features + n_active[depth]):
+                    f = active[c]  # its other markers all have points
                     if kinds[f] != DISTANCE and kinds[f] != SIMILARITY_RATIO:
-                        continue
-                    ready = True
-                    for s in range(4):
-                        t = tuples[f, s]
-                        if t >= 0 and t != marker and assign[t] < 0:
-                            ready = False
-                    if not ready:
                         continue
                     a, low, high = _window(f, marker, kinds, tuples, window_lower, window_upper, assign, dist,
                                            n_points)
@@ -265,22 +451,23 @@ def _complete_into(
                 k += 1
                 if used[p] or not candidates[p]:
                     continue
+                if domains and not (domain[depth * n_markers + marker] >> np.uint64(p)) & one:
+                    continue  # fails a two-marker check with a marker assigned above
                 nodes += 1
                 if nodes > node_budget:
                     return best, n_best, nodes, SEARCH_BUDGET_EXCEEDED
                 assign[marker] = p
                 ok = True
                 extra = 0
-                for c in range(close_ptr[depth], close_ptr[depth + 1]):
-                    f = close_idx[c]
+                first_active = depth * n_features
+                for c in range(first_active, first_active + n_active[depth]):
+                    f = active[c]  # every marker of f has its point: none is declared occluded
                     i0 = assign[tuples[f, 0]]
                     i1 = assign[tuples[f, 1]]
                     i2 = tuples[f, 2]
                     i3 = tuples[f, 3]
                     i2 = assign[i2] if i2 >= 0 else -1
                     i3 = assign[i3] if i3 >= 0 else -1
-                    if i0 < 0 or i1 < 0 or (tuples[f, 2] >= 0 and i2 < 0) or (tuples[f, 3] >= 0 and i3 < 0):
-                        continue  # a marker of this check is declared occluded
                     v = _value(kinds[f], cloud, dist, n_points, i0, i1, i2, i3, axis)
                     if not (v >= lower[f] and v <= upper[f]):
                         if n_outliers + extra < max_outliers and v >= outer_lower[f] and v <= outer_upper[f]:
@@ -337,6 +524,12 @@ def _workspace(n_points, n_markers, n_features):
         np.empty(n_markers + 1, dtype=np.int64),
         np.empty(n_markers + 1, dtype=np.bool_),
         np.empty(n_markers + 1, dtype=np.int64),
+        np.empty(max(n_markers * n_markers * n_points, 1), dtype=np.uint64),
+        np.empty(max(n_markers * n_markers * n_points, 1), dtype=np.bool_),
+        np.empty((n_markers + 1) * n_markers, dtype=np.uint64),
+        np.empty(max(n_markers * n_features, 1), dtype=np.int64),
+        np.empty(n_markers, dtype=np.int64),
+        np.empty(n_markers, dtype=np.int64),
     )
 
 
@@ -412,21 +605,24 @@ def complete_batch_with_outliers(
     solutions = np.full((n_frames, max_solutions, n_markers), -1, dtype=np.int64)
     nodes = np.zeros(n_frames, dtype=np.int64)
     status = np.zeros(n_frames, dtype=np.int64)
+    partners = marker_partners(kinds, tuples, n_markers)
     n_chunks = (n_frames + _CHUNK - 1) // _CHUNK
     for chunk in prange(n_chunks):
         first = chunk * _CHUNK
         stop_frame = min(first + _CHUNK, n_frames)
         largest = _largest_frame(offsets, first, stop_frame)
         (dist, nbr, nbd, sorted_row, assign, used, depth_marker, position, close_ptr, close_idx, cursor, end,
-         row, skipped, outliers_at) = _workspace(largest, n_markers, kinds.shape[0])
+         row, skipped, outliers_at, masks, mask_ready, domain, active, n_active,
+         active_key) = _workspace(largest, n_markers, kinds.shape[0])
         for i in range(first, stop_frame):
             start = offsets[i]
             stop = offsets[i + 1]
             b, nb, nd, st = _complete_into(
                 points[start:stop], candidate_mask[start:stop], fixed[i], order, check_order, kinds, tuples,
                 lower, upper, axis, min_markers, max_occluded, node_budget, outer_lower, outer_upper, max_outliers,
-                dist, nbr, nbd, sorted_row, assign, used, depth_marker, position, close_ptr, close_idx, cursor, end,
-                row, skipped, outliers_at, labels[i], solutions[i],
+                partners, dist, nbr, nbd, sorted_row, assign, used, depth_marker, position, close_ptr, close_idx,
+                cursor, end, row, skipped, outliers_at, masks, mask_ready, domain, active, n_active, active_key,
+                labels[i], solutions[i],
             )
             if st != SEARCH_DONE:
                 for m in range(n_markers):
