@@ -9,8 +9,7 @@ the fallback recovers.
 
 * Kernels: fold 0's default labeler (``GroupKFold(4)`` by person, the
   labeler of ``bench_speed.py``), searching as its ``completion_mode``
-  says (by default from no label, its labels merged with the ensemble's
-  afterwards), both kernels on
+  says (by default from no label, its labels the answer), both kernels on
   the completion pass of its held-out people's frames (4 simulated
   occlusions, complete frames, raw clouds): ms per frame on one thread (best
   of 3), search nodes, frames over the default budget (200,000 nodes), and
@@ -56,7 +55,8 @@ from sklearn_mocap.utils import numba_threads  # noqa: E402
 
 KERNELS = {"fixed order": complete_batch, "forward checking": complete_batch_forward}
 #: Where the default labeler's completion search starts, by its ``completion_mode``.
-_STARTS = {"merge": "each search from no label (its `completion_mode='merge'`)",
+_STARTS = {"alone": "each search from no label (its `completion_mode='alone'`)",
+           "merge": "each search from no label (its `completion_mode='merge'`)",
            "fixed": "the ensemble's labels fixed (its `completion_mode='fixed'`)"}
 SMALL_PEOPLE = ["HC030A", "HC031A", "HC032A", "HC036A", "HC038A"]
 NEW_PERSON = "HC033A"
@@ -65,8 +65,8 @@ NEW_PERSON = "HC033A"
 def _completion_args(labeler, frames):
     """The completion pass's kernel arguments for ``frames``, as the labeler runs it.
 
-    With ``completion_mode='merge'`` (the default) the search starts from no
-    label; with ``'fixed'`` from the ensemble's labels.
+    With ``completion_mode='alone'`` (the default) or ``'merge'`` the search
+    starts from no label; with ``'fixed'`` from the ensemble's labels.
     """
     completion = labeler.completion_
     v = completion.verifier_

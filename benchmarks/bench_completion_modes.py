@@ -1,11 +1,11 @@
-"""How the completion pass meets the ensemble: ``completion_mode`` merge, alone, fixed, and the ensemble alone.
+"""How the completion pass meets the ensemble: ``completion_mode`` alone, merge, fixed, and the ensemble alone.
 
 The default ``MarkerLabeler`` of every fold (``GroupKFold(4)`` by person,
 fitted by ``bench_paper.py`` / ``bench_peers.py``: ``fitted.py``'s cache)
-labels the same frames four ways: ``completion_mode="merge"`` (the default:
-the pass searches every frame on its own and its labels join the ensemble's
-in the labeling matrix), ``"alone"`` (the pass's labels are the answer),
-``"fixed"`` (the pass keeps the ensemble's labels and labels around them),
+labels the same frames four ways: ``completion_mode="alone"`` (the default:
+the pass searches every frame on its own and its labels are the answer),
+``"merge"`` (the same search, and its labels join the ensemble's in the
+labeling matrix), ``"fixed"`` (the pass keeps the ensemble's labels and labels around them),
 and ``complete=False`` (the ensemble alone, the paper's method). Frames:
 the paper's Table 3 frames (every complete frame of the held-out people, 4
 simulated occlusions, 3 draws; ``bench_paper.py``), the peers' frames with 4
@@ -39,8 +39,8 @@ from frozen import MISLABELED_TRIAL, condition_name, gait_frozen_folds  # noqa: 
 N_MARKERS = 15
 #: label -> the labeler's parameters for it.
 MODES = {
-    "merge (default)": {"complete": True, "completion_mode": "merge"},
-    "alone": {"complete": True, "completion_mode": "alone"},
+    "alone (default)": {"complete": True, "completion_mode": "alone"},
+    "merge": {"complete": True, "completion_mode": "merge"},
     "fixed": {"complete": True, "completion_mode": "fixed"},
     "ensemble alone": {"complete": False},
 }
@@ -108,9 +108,10 @@ def main(argv=None) -> int:
         f"command: `python benchmarks/bench_completion_modes.py` ({(time.perf_counter() - clock) / 60:.1f} min).",
         "",
         "Each fold's default `MarkerLabeler` (`GroupKFold(4)` by person, the fit of `bench_paper.py` and"
-        " `bench_peers.py`) labels the same frames of its held-out people four ways: `merge` (the default:"
-        " the completion pass searches every frame on its own, its labels join the ensemble's in the labeling"
-        " matrix and contradicting labels are left unlabeled), `alone` (the pass's labels are the answer),"
+        " `bench_peers.py`) labels the same frames of its held-out people four ways: `alone` (the default:"
+        " the completion pass searches every frame on its own and its labels are the answer), `merge` (the"
+        " same search, its labels join the ensemble's in the labeling matrix and contradicting labels are"
+        " left unlabeled),"
         " `fixed` (the pass keeps the ensemble's labels and labels around them) and the ensemble alone"
         " (`complete=False`, the paper's method). Counts pooled over the folds. On raw clouds FO is over"
         " the few occlusions declared where a model marker is present (most of them are, so the rate is"

@@ -38,8 +38,9 @@ DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn
 #: 7: the completion solver's relaxed search, which changes them too;
 #: 8: its one outlier check, likewise; 9: its tie break between labelings of
 #: different markers, which needs the checks' training moments; 10: its
-#: placement augmentation).
-_FORMAT_VERSION = 10
+#: placement augmentation; 11: the labeler's default completion_mode='alone',
+#: with which ``completion_hit_rates_`` are measured).
+_FORMAT_VERSION = 11
 
 
 def training_clutter(data, index):
