@@ -2,9 +2,11 @@
 
 * Labeling: frames/s of ``predict`` on 1 core (``n_jobs=1``, numba and BLAS
   limited to one thread) and on 2 cores (``n_jobs=2``: chunks of 512 frames
-  through sklearn's ``Parallel``), completion off and on, for three kinds of
-  frames of fold 0's held-out people: 4 simulated occlusions, complete frames,
-  and the raw clouds as recorded (about 59 points a frame). Timed after a
+  through sklearn's ``Parallel``), completion off and on, for the frames of
+  fold 0's held-out people: 4 simulated occlusions, complete frames, and the
+  raw clouds as recorded (about 55 points a frame), also without those of the
+  probable mislabel HC040A14 (a few of its frames cost most of the time: the
+  search runs out of its node budget on them). Timed after a
   warm-up call on the same settings: the JIT has compiled (or loaded its
   cache) and the workers are up.
 * Fit time against the number of training frames (1,000 ... every walking
@@ -72,12 +74,17 @@ def labeling_speed(n_frames, n_raw_frames):
     fold = folds[0]
     labeler = fitted_labeler(data.marker_arrays[fold.train_index], np.asarray(data.groups)[fold.train_index],
                              clutter=training_clutter(data, fold.train_index), random_state=fold.fold)
-    kinds = {"4 occlusions": (fold.conditions["o4-g0"], n_frames),
-             "complete frames": (fold.conditions["o0-g0"], n_frames),
-             "raw clouds": (fold.conditions["real"], n_raw_frames)}
+    raw = fold.conditions["real"]
+    # The probable mislabel's raw clouds (model markers left unlabeled for long stretches, see the data
+    # README) are among the first of fold 0's: the row without them is what a well-labeled trial costs.
+    n_raw = min(n_raw_frames, len(raw.frames))
+    clean = [i for i in range(n_raw) if data.trials[raw.source_index[i]] != MISLABELED_TRIAL]
+    kinds = {"4 occlusions": fold.conditions["o4-g0"].frames[:n_frames],
+             "complete frames": fold.conditions["o0-g0"].frames[:n_frames],
+             "raw clouds": raw.frames[:n_raw_frames],
+             "raw clouds without HC040A14": [raw.frames[i] for i in clean]}
     rows = []
-    for kind, (condition, n) in kinds.items():
-        frames = condition.frames[:n]
+    for kind, frames in kinds.items():
         for complete in (False, True):
             labeler.set_params(complete=complete)
             for cores in (1, 2):

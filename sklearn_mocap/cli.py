@@ -18,10 +18,10 @@ it takes the recall from 83 to 88 % (``benchmarks/results/peers.md``); with a
 model trained on one walk of 5 people from 66 to 85 %, none wrong
 (``benchmarks/results/completion.md``). ``--completion-mode`` (``label``,
 ``evaluate``) sets how the pass meets the ensemble's labels (see
-``completion_mode`` of :class:`~sklearn_mocap.MarkerLabeler`): ``merge``, a
-model's default from ``train`` now, ``fixed``, what a model saved before
-does unless told, or ``alone``, the pass's own labels without the
-ensemble's. ``--no-relaxed-search`` (``label``, ``evaluate``) turns off
+``completion_mode`` of :class:`~sklearn_mocap.MarkerLabeler`): ``alone``,
+the pass's own labels (a model's default from ``train`` now), ``merge``,
+its labels joined with the ensemble's by the labeling matrix, or ``fixed``,
+what a model saved before that option existed does unless told. ``--no-relaxed-search`` (``label``, ``evaluate``) turns off
 the pass's second search of the markers it leaves open, with every interval
 3 % wider and one check allowed to miss by a tenth of its width
 (``relaxed_margin``, ``relaxed_outlier_margin`` of
@@ -63,10 +63,10 @@ _RELAXED_SEARCH_HELP = (
     "trained now; sets the saved model's pass without refitting (default: as saved)"
 )
 _COMPLETION_MODE_HELP = (
-    "how the completion pass meets the ensemble's labels (MarkerLabeler(completion_mode=...)): merge = it "
-    "labels every frame on its own and contradicting labels are left unlabeled (the default of a model "
-    "trained now), fixed = it keeps the ensemble's labels and labels around them, alone = its own labels are "
-    "the answer (default: as saved)"
+    "how the completion pass meets the ensemble's labels (MarkerLabeler(completion_mode=...)): alone = its "
+    "own labels are the answer (the default of a model trained now), merge = it labels every frame on its own "
+    "and labels contradicting the ensemble's are left unlabeled, fixed = it keeps the ensemble's labels and "
+    "labels around them (default: as saved)"
 )
 
 

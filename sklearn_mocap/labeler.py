@@ -226,8 +226,9 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     vertical_axis : {'x', 'y', 'z'}, int or None, default='z'
         The capture's vertical axis (``None``: the model's own).
     target_hit_rate : float or array-like of shape (n_markers,), default=0.9999
-        Hit rate a partial solver must reach on held-out people for its
-        labels of a marker to be trusted (the paper's τ_i).
+        Hit rate a partial solver of the ensemble must reach on held-out
+        people for its labels of a marker to be trusted (the paper's τ_i;
+        see ``completion_mode`` for when the ensemble's labels are read).
     strategy : str or BaseSearchStrategy, default='greedy-bottom-up'
         How the ensemble's partial solvers are searched:
         ``'greedy-bottom-up'`` (``GreedyBottomUp(max_candidates=30)``),
@@ -236,8 +237,8 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         budgets that keep a fit within minutes, or a strategy object of
         your own (see :mod:`sklearn_mocap.ensemble`).
     complete : bool, default=True
-        Run the completion pass after the ensemble. Setting it to False on
-        a labeler fitted with it labels with the ensemble alone.
+        Fit and run the completion pass. Setting it to False on a labeler
+        fitted with it labels with the ensemble alone (the paper's method).
     completion_mode : {'alone', 'merge', 'fixed'}, default='alone'
         How the completion pass meets the ensemble's labels. ``'alone'``:
         the pass searches every frame on its own and its labels are the
@@ -254,15 +255,15 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         the pass labels the rest of the frame around it.
         Measured on gait-mcgill, people not trained on, each fold's labeler
         on the same frames (``benchmarks/results/completion-modes.md``),
-        ``'merge'`` -> ``'alone'``: real raw clouds, wrong labels 0.507 ->
-        0.445 %, recall 97.25 -> 97.39 %; the paper's 4-occlusion frames
-        0.067 -> 0.066 %, 96.29 -> 96.29 %; 4 occlusions and 1 to 3 ghosts
-        0.68 / 1.32 / 2.27 -> 0.59 / 1.01 / 1.82 %, recall 85.8 / 84.3 /
-        83.2 -> 86.2 / 85.1 / 84.6 %. The pass searches every frame from
+        ``'merge'`` -> ``'alone'``: real raw clouds, wrong labels 0.556 ->
+        0.492 %, recall 97.40 -> 97.54 %; the paper's 4-occlusion frames
+        0.052 -> 0.051 %, 96.80 -> 96.82 %; 4 occlusions and 1 to 3 ghosts
+        0.56 / 1.21 / 2.04 -> 0.46 / 0.91 / 1.64 %, recall 87.3 / 85.6 /
+        85.1 -> 87.8 / 86.4 / 86.5 %. The pass searches every frame from
         scratch in both modes, so the ensemble's only effect on a merged
         answer is its labels on new people, which are more often wrong than
         the pass's (and a contradiction leaves both unlabeled); ``'fixed'``
-        is worse than both (Table 3 frames 0.172 %, raw clouds 0.621 %).
+        is worse than both (Table 3 frames 0.156 %, raw clouds 0.681 %).
         So with the default the ensemble (``target_hit_rate``, ``strategy``,
         ``max_solver_size``, ``verifier``) shapes ``predict_confidence``'s
         evidence and what ``complete=False`` or the other modes answer, not

@@ -336,11 +336,7 @@ def _complete_into(
                 room = n_depths - depth
                 if n_free < room:
                     room = n_free
-                if n_fixed + n_assigned + room < best:
-                    depth -= 1
-                    entering = False
-                    continue
-                if domains:
+                if domains and n_fixed + n_assigned + room >= best:
                     # This depth's domains: the level above's, narrowed by the choice made there.
                     level = depth * n_markers
                     if depth == 0:
@@ -377,13 +373,16 @@ def _complete_into(
                         if bits:
                             n_open += 1
                             union |= bits
+                    # Labels the markers left can still give: each needs a point of its own.
+                    if n_open < room:
+                        room = n_open
                     reach = _n_bits(union)
-                    if n_open < reach:
-                        reach = n_open
-                    if n_fixed + n_assigned + reach < best:
-                        depth -= 1
-                        entering = False
-                        continue
+                    if reach < room:
+                        room = reach
+                if n_fixed + n_assigned + room < best:
+                    depth -= 1
+                    entering = False
+                    continue
                 # The checks closing here over no marker declared occluded, listed again only
                 # where the markers declared occluded above differ from the last list's.
                 key = 0
