@@ -21,8 +21,9 @@ model trained on one walk of 5 people from 66 to 85 %, none wrong
 ``completion_mode`` of :class:`~sklearn_mocap.MarkerLabeler`): ``alone``,
 the pass's own labels (a model's default from ``train`` now), ``merge``,
 its labels joined with the ensemble's by the labeling matrix, or ``fixed``,
-what a model saved before that option existed does unless told. ``--no-relaxed-search`` (``label``, ``evaluate``) turns off
-the pass's second search of the markers it leaves open, with every interval
+what a model saved before that option existed does unless told.
+``--no-relaxed-search`` (``label``, ``evaluate``) turns off the pass's
+second search of the markers it leaves open, with every interval
 3 % wider and one check allowed to miss by a tenth of its width
 (``relaxed_margin``, ``relaxed_outlier_margin`` of
 :class:`~sklearn_mocap.solver.PartialSolver`; on in a model ``train`` saves):
