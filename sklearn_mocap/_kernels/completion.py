@@ -25,7 +25,8 @@ unassigned), and looks for the labelings with the most markers assigned:
   points in their domains, than labels to go). A marker wrongly declared
   occluded leaves its point to markers that cannot take it: that branch
   ends at once instead of at the last depth (gait-mcgill frames with 4
-  occlusions: 13,142 -> 2,484 nodes a frame, same labels);
+  occlusions: 13,193 -> 2,306 nodes a frame, same labels:
+  ``benchmarks/results/completion.md``, before and after);
 * the answer is what every best labeling agrees on (the labeling matrix's
   rule, Sec. 4.3, over the solutions of one search): a marker gets a point
   only when all of them give it that point, else it is declared occluded.
@@ -134,6 +135,12 @@ def marker_partners(kinds, tuples, n_markers):
     ``check_feature[check_ptr[e]:check_ptr[e + 1]]`` (``check_first``: ``m``
     is the feature's first marker); ``entry_of[m, b]`` is the entry of
     ``b`` among ``m``'s partners, ``-1`` for none.
+
+    The forward-checking kernel's :func:`~sklearn_mocap._kernels.forward.pair_links`
+    lists the same checks one by one; grouped by partner, a domain is
+    narrowed once per marker placed instead of once per check (on gait-mcgill
+    4-occlusion frames the domains built on ``pair_links`` ran about a fifth
+    slower, same nodes and labels).
     """
     n_features = kinds.shape[0]
     shared = np.zeros((n_markers, n_markers), dtype=np.int64)
