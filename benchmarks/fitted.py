@@ -39,8 +39,10 @@ DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn
 #: 8: its one outlier check, likewise; 9: its tie break between labelings of
 #: different markers, which needs the checks' training moments; 10: its
 #: placement augmentation; 11: the labeler's default completion_mode='alone',
-#: with which ``completion_hit_rates_`` are measured).
-_FORMAT_VERSION = 11
+#: with which ``completion_hit_rates_`` are measured; 12: the completion
+#: search tries its domains' points, so mining searches near their node
+#: budget may end elsewhere).
+_FORMAT_VERSION = 12
 
 
 def training_clutter(data, index):

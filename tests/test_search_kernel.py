@@ -178,3 +178,22 @@ def test_search_sees_the_verifiers_values_bit_for_bit(seed, kind, scale):
             2, 1.0, 100, 10**6,
         )
         assert tuple(reference) in {tuple(r) for r in sol[:n_sol]}
+
+
+@pytest.mark.parametrize("n_points", [1, 2, 48, 49, 64, 131])
+def test_distance_rows_sort_as_a_stable_argsort(n_points):
+    # The search windows read a point's neighbours from rows sorted in place
+    # (insertion sort up to 48 points, heap sort on (distance, index) above):
+    # the order must be NumPy's stable argsort, ties by index, at every size.
+    from sklearn_mocap._kernels.search import _sort_row
+
+    rng = np.random.default_rng(n_points)
+    dist = np.round(rng.random(n_points * n_points), 1)  # many equal distances
+    nbr = np.empty(n_points * n_points, dtype=np.int64)
+    nbd = np.empty(n_points * n_points)
+    for a in range(n_points):
+        _sort_row(dist, n_points, a, nbr, nbd)
+        row = dist[a * n_points : (a + 1) * n_points]
+        expected = np.argsort(row, kind="stable")
+        np.testing.assert_array_equal(nbr[a * n_points : (a + 1) * n_points], expected)
+        np.testing.assert_array_equal(nbd[a * n_points : (a + 1) * n_points], row[expected])

@@ -6,4 +6,14 @@ wraps :mod:`sklearn_mocap._kernels.geometry`). Kernels trust their inputs:
 float64/int64 C-contiguous arrays with valid indices, checked by the caller.
 Nothing is imported here so that importing one kernel module does not pull
 in (or compile) the others.
+
+The per-frame search loops (``_search_into``, ``_complete_into``,
+``_pair_mask`` ...) are compiled with ``_nrt=False``: without Numba's runtime
+they take arrays as borrowed and count no references. With it, every call of
+a helper that takes arrays (``inline="always"`` ones included) costs atomic
+increments and decrements of their reference counts: on gait-mcgill frames
+with 4 occlusions about 45 % of the completion search's time (``perf``), and
+the search ran 2.1 times faster without them (same nodes, same labels). Such
+a function allocates nothing (no ``np.empty``, no ``argsort``); its buffers
+come from the batch function that calls it, which keeps the runtime.
 """

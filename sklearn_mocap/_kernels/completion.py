@@ -22,11 +22,15 @@ unassigned), and looks for the labelings with the most markers assigned:
   elevations) with every marker that has a point. Only its domain's points
   are tried, and a branch is cut where the markers left cannot reach the
   round's number of labels (fewer of them with a non-empty domain, or fewer
-  points in their domains, than labels to go). A marker wrongly declared
+  points in their domains, than labels to go; a point only one marker can
+  take gives at most one label per such marker, and where that count is
+  just enough, the marker at hand must take such a point: it is not
+  declared occluded). A marker wrongly declared
   occluded leaves its point to markers that cannot take it: that branch
   ends at once instead of at the last depth (gait-mcgill frames with 4
   occlusions: 13,193 -> 2,306 nodes a frame, same labels:
-  ``benchmarks/results/completion.md``, before and after);
+  ``benchmarks/results/completion.md``, before and after). A depth then
+  tries its domain's points, lowest index first, instead of a window;
 * the answer is what every best labeling agrees on (the labeling matrix's
   rule, Sec. 4.3, over the solutions of one search): a marker gets a point
   only when all of them give it that point, else it is declared occluded.
@@ -64,6 +68,7 @@ whose checks are most typical of the training frames, by a relative margin.
 
 import numpy as np
 from numba import njit, prange
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 from .geometry import DISTANCE, SIMILARITY_RATIO, feature_value
 from .search import (
@@ -181,7 +186,7 @@ def marker_partners(kinds, tuples, n_markers):
     return partner_ptr, partner_marker, check_ptr, check_feature, check_first, entry_of
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _pair_mask(e, q, cloud, dist, n_points, partners, kinds, lower, upper, axis):
     """The points partner entry ``e``'s marker may take with its partner at ``q``: a bit per point.
 
@@ -227,12 +232,12 @@ def _n_bits(x):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _complete_into(
     cloud, candidates, fixed, order, check_order, kinds, tuples, lower, upper, axis, min_markers, max_occluded,
     node_budget, outer_lower, outer_upper, max_outliers, partners, dist, nbr, nbd, sorted_row, assign, used,
-    depth_marker, position, close_ptr, close_idx, cursor, end, row, skipped, outliers_at, masks, mask_ready,
-    domain, active, n_active, active_key, consensus, solutions,
+    depth_marker, position, close_ptr, close_idx, close_bits, cursor, end, pending, forced, row, skipped,
+    outliers_at, masks, mask_ready, domain, active, n_active, active_key, consensus, solutions,
 ):
     """Search one frame in caller-owned buffers; returns ``(best, n_best, nodes, status)``.
 
@@ -249,7 +254,14 @@ def _complete_into(
     the frame, ``mask_ready``). Only those
     points are tried, and a branch is cut where the markers left cannot
     reach the round's number of labels with them (fewer markers with a
-    point left, or fewer points some marker can take, than labels to go).
+    point left, or fewer points some marker can take, than labels to go,
+    counting a point only one marker can take once per such marker); there
+    a depth tries its domain's points (``pending``: those left to try) and,
+    where only the points no other marker can take reach the round's count,
+    only those, without declaring its marker occluded (``forced``).
+    ``close_bits`` holds, per closing check, the depths of its other
+    markers: a depth's list of checks is the ones whose bits miss the
+    depths declared occluded above.
     """
     n_points = cloud.shape[0]
     n_markers = fixed.shape[0]
@@ -309,8 +321,16 @@ def _complete_into(
         f = check_order[c]
         last = _closing_depth(tuples, f, position)
         if last >= 0:
-            close_idx[close_ptr[last + 1]] = f
+            k = close_ptr[last + 1]
+            close_idx[k] = f
             close_ptr[last + 1] += 1
+            # The depths of f's other searched markers: f is checked where none of them is declared occluded.
+            bits = 0
+            for slot in range(4):
+                t = tuples[f, slot]
+                if t >= 0 and position[t] >= 0 and position[t] != last and position[t] < 62:
+                    bits |= 1 << position[t]
+            close_bits[k] = bits
     # close_ptr[d]..close_ptr[d + 1] now spans depth d's features.
 
     if n_depths == 0:
@@ -374,18 +394,31 @@ def _complete_into(
                                                          window_upper, axis, masks, mask_ready)
                             domain[level + m] = bits
                     union = np.uint64(0)
+                    shared = np.uint64(0)
                     n_open = 0
                     for d in range(depth, n_depths):
                         bits = domain[level + depth_marker[d]]
                         if bits:
                             n_open += 1
+                            shared |= union & bits
                             union |= bits
-                    # Labels the markers left can still give: each needs a point of its own.
+                    # Labels the markers left can still give: each needs a point of its own,
+                    # and the points only one marker can take give at most one label per such marker.
                     if n_open < room:
                         room = n_open
-                    reach = _n_bits(union)
+                    single = union & ~shared
+                    reach = _n_bits(shared)
+                    if single:
+                        for d in range(depth, n_depths):
+                            if domain[level + depth_marker[d]] & single:
+                                reach += 1
                     if reach < room:
                         room = reach
+                    # Where that count is exactly what the round needs, a marker with points only it
+                    # can take must take one of them (else two labels are lost): so must this one.
+                    forced[depth] = (
+                        n_fixed + n_assigned + reach == best and (domain[level + marker] & single) != 0
+                    )
                 if n_fixed + n_assigned + room < best:
                     depth -= 1
                     entering = False
@@ -403,11 +436,14 @@ def _complete_into(
                     n = 0
                     for c in range(close_ptr[depth], close_ptr[depth + 1]):
                         f = close_idx[c]
-                        open_marker = False
-                        for slot in range(4):
-                            t = tuples[f, slot]
-                            if t >= 0 and t != marker and assign[t] < 0:
-                                open_marker = True
+                        if key >= 0:
+                            open_marker = (close_bits[c] & key) != 0
+                        else:
+                            open_marker = False
+                            for slot in range(4):
+                                t = tuples[f, slot]
+                                if t >= 0 and t != marker and assign[t] < 0:
+                                    open_marker = True
                         if not open_marker:
                             active[depth * n_features + n] = f
                             n += 1
@@ -418,22 +454,28 @@ def _complete_into(
                 cursor[depth] = 0
                 end[depth] = n_points
                 row[depth] = -1
-                for c in range(depth * n_features, depth * n_features + n_active[depth]):
-                    f = active[c]  # its other markers all have points
-                    if kinds[f] != DISTANCE and kinds[f] != SIMILARITY_RATIO:
-                        continue
-                    a, low, high = _window(f, marker, kinds, tuples, window_lower, window_upper, assign, dist,
-                                           n_points)
-                    if a < 0:
-                        continue
-                    if not sorted_row[a]:
-                        _sort_row(dist, n_points, a, nbr, nbd)
-                        sorted_row[a] = True
-                    begin = a * n_points
-                    cursor[depth] = _first_at_least(nbd, begin, begin + n_points, low) - begin
-                    end[depth] = _first_above(nbd, begin, begin + n_points, high) - begin
-                    row[depth] = a
-                    break
+                if domains:
+                    # The domain's points are the ones to try: no window needed.
+                    pending[depth] = domain[depth * n_markers + marker]
+                    if forced[depth]:
+                        pending[depth] &= single
+                else:
+                    for c in range(depth * n_features, depth * n_features + n_active[depth]):
+                        f = active[c]  # its other markers all have points
+                        if kinds[f] != DISTANCE and kinds[f] != SIMILARITY_RATIO:
+                            continue
+                        a, low, high = _window(f, marker, kinds, tuples, window_lower, window_upper, assign, dist,
+                                               n_points)
+                        if a < 0:
+                            continue
+                        if not sorted_row[a]:
+                            _sort_row(dist, n_points, a, nbr, nbd)
+                            sorted_row[a] = True
+                        begin = a * n_points
+                        cursor[depth] = _first_at_least(nbd, begin, begin + n_points, low) - begin
+                        end[depth] = _first_above(nbd, begin, begin + n_points, high) - begin
+                        row[depth] = a
+                        break
                 entering = False
             else:  # back from the depth below: undo this depth's choice
                 previous = assign[marker]
@@ -451,14 +493,21 @@ def _complete_into(
             k = cursor[depth]
             stop = end[depth]
             base = row[depth] * n_points
+            to_try = pending[depth]
             p = -1
-            while k < stop:
-                p = k if row[depth] < 0 else nbr[base + k]
-                k += 1
-                if used[p] or not candidates[p]:
-                    continue
-                if domains and not (domain[depth * n_markers + marker] >> np.uint64(p)) & one:
-                    continue  # fails a two-marker check with a marker assigned above
+            while True:
+                if domains:  # the domain's points left, lowest first
+                    if not to_try:
+                        break
+                    p = np.int64(trailing_zeros(to_try))
+                    to_try &= to_try - one
+                else:  # the window's points
+                    if k >= stop:
+                        break
+                    p = k if row[depth] < 0 else nbr[base + k]
+                    k += 1
+                    if used[p] or not candidates[p]:
+                        continue
                 nodes += 1
                 if nodes > node_budget:
                     return best, n_best, nodes, SEARCH_BUDGET_EXCEEDED
@@ -485,6 +534,7 @@ def _complete_into(
                     found = True
                     break
             cursor[depth] = k
+            pending[depth] = to_try
             if found:
                 used[p] = True
                 n_assigned += 1
@@ -500,7 +550,7 @@ def _complete_into(
             room = n_depths - depth - 1
             if n_free < room:
                 room = n_free
-            if n_fixed + n_assigned + room >= best:
+            if n_fixed + n_assigned + room >= best and not (domains and forced[depth]):
                 depth += 1
                 entering = True
                 continue
@@ -525,8 +575,11 @@ def _workspace(n_points, n_markers, n_features):
         np.empty(n_markers, dtype=np.int64),
         np.empty(n_markers + 2, dtype=np.int64),
         np.empty(max(n_features, 1), dtype=np.int64),
+        np.empty(max(n_features, 1), dtype=np.int64),
         np.empty(n_markers + 1, dtype=np.int64),
         np.empty(n_markers + 1, dtype=np.int64),
+        np.zeros(n_markers + 1, dtype=np.uint64),
+        np.zeros(n_markers + 1, dtype=np.bool_),
         np.empty(n_markers + 1, dtype=np.int64),
         np.empty(n_markers + 1, dtype=np.bool_),
         np.empty(n_markers + 1, dtype=np.int64),
@@ -617,8 +670,8 @@ def complete_batch_with_outliers(
         first = chunk * _CHUNK
         stop_frame = min(first + _CHUNK, n_frames)
         largest = _largest_frame(offsets, first, stop_frame)
-        (dist, nbr, nbd, sorted_row, assign, used, depth_marker, position, close_ptr, close_idx, cursor, end,
-         row, skipped, outliers_at, masks, mask_ready, domain, active, n_active,
+        (dist, nbr, nbd, sorted_row, assign, used, depth_marker, position, close_ptr, close_idx, close_bits, cursor,
+         end, pending, forced, row, skipped, outliers_at, masks, mask_ready, domain, active, n_active,
          active_key) = _workspace(largest, n_markers, kinds.shape[0])
         for i in range(first, stop_frame):
             start = offsets[i]
@@ -627,8 +680,8 @@ def complete_batch_with_outliers(
                 points[start:stop], candidate_mask[start:stop], fixed[i], order, check_order, kinds, tuples,
                 lower, upper, axis, min_markers, max_occluded, node_budget, outer_lower, outer_upper, max_outliers,
                 partners, dist, nbr, nbd, sorted_row, assign, used, depth_marker, position, close_ptr, close_idx,
-                cursor, end, row, skipped, outliers_at, masks, mask_ready, domain, active, n_active, active_key,
-                labels[i], solutions[i],
+                close_bits, cursor, end, pending, forced, row, skipped, outliers_at, masks, mask_ready, domain, active,
+                n_active, active_key, labels[i], solutions[i],
             )
             if st != SEARCH_DONE:
                 for m in range(n_markers):
@@ -640,7 +693,7 @@ def complete_batch_with_outliers(
     return labels, best, n_best, solutions, nodes, status
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _deviation(cloud, labeling, kinds, tuples, centre, scale, axis):
     """Sum over the checks of a labeling of ``((value - centre) / scale)**2``, and how many checks it took.
 
@@ -673,7 +726,7 @@ def _all_known(done, n_best, solutions, i):
     return done[i] and n_best[i] >= 2 and n_best[i] <= solutions.shape[1]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _same_markers(solutions, i, k):
     """The first ``k`` stored labelings of frame ``i`` assign the same markers (to whichever points)."""
     for s in range(1, k):
@@ -683,7 +736,7 @@ def _same_markers(solutions, i, k):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _decide(out, broken, i, cloud, solutions, k, kinds, tuples, centre, scale, axis, margin, relative):
     """Score frame ``i``'s ``k`` best labelings by :func:`_deviation`; where the lowest wins by ``margin``, take it.
 

@@ -194,7 +194,7 @@ def _first_slot(tuples, f, t):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _matching_size(domains, level, decided, free_bits, n_points, n_words, needed, match_point, match_marker,
                    from_marker, queue, visited):
     """Size of a largest matching of the open markers to free points of their domains, counted up to ``needed``.
@@ -276,7 +276,7 @@ def _narrow(f, u, offset, kinds, tuples, lower, upper, cloud, dist, n_points, n_
     assign[u] = -1
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _complete_into(
     cloud, candidates, fixed, rank, kinds, tuples, lower, upper, axis, min_markers, max_occluded, node_budget,
     links, checks, dist, assign, decided, depth_marker, skipped, remaining, domains, rows, ready, free_bits, union,

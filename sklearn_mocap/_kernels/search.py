@@ -94,7 +94,7 @@ def _largest_frame(offsets, first, stop):
     return largest
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _fill_distances(cloud, flat):
     # Row-major (n, n) table in the first n * n slots of ``flat``. The
     # difference is taken as cloud[j] - cloud[i] for i < j, segment_length's
@@ -189,10 +189,33 @@ def _assigned_value(f, kinds, tuples, cloud, dist, n, assign, axis):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _before(nbd, nbr, i, j):
+    # Entry i sorts before entry j: nearer, or as near with a lower index.
+    return nbd[i] < nbd[j] or (nbd[i] == nbd[j] and nbr[i] < nbr[j])
+
+
+@njit(cache=True, inline="always")
+def _sift_down(nbd, nbr, base, root, size):
+    while True:
+        child = 2 * root + 1
+        if child >= size:
+            return
+        if child + 1 < size and _before(nbd, nbr, base + child, base + child + 1):
+            child += 1
+        if not _before(nbd, nbr, base + root, base + child):
+            return
+        i, j = base + root, base + child
+        nbd[i], nbd[j] = nbd[j], nbd[i]
+        nbr[i], nbr[j] = nbr[j], nbr[i]
+        root = child
+
+
+@njit(cache=True, _nrt=False)
 def _sort_row(dist, n, a, nbr, nbd):
     # Points of the frame by increasing distance to point ``a`` (ties by
     # index), into row ``a`` of the flat (n, n) buffers ``nbr`` / ``nbd``.
+    # In place, allocating nothing (``_nrt=False``: see the package docstring).
     base = a * n
     if n <= 48:
         for j in range(n):
@@ -204,11 +227,16 @@ def _sort_row(dist, n, a, nbr, nbd):
                 k -= 1
             nbd[base + k] = d
             nbr[base + k] = j
-    else:
-        idx = np.argsort(dist[base : base + n], kind="mergesort")
-        for k in range(n):
-            nbr[base + k] = idx[k]
-            nbd[base + k] = dist[base + idx[k]]
+    else:  # heap sort on (distance, index): the same order, in n log n
+        for j in range(n):
+            nbd[base + j] = dist[base + j]
+            nbr[base + j] = j
+        for root in range(n // 2 - 1, -1, -1):
+            _sift_down(nbd, nbr, base, root, n)
+        for end in range(n - 1, 0, -1):
+            nbd[base], nbd[base + end] = nbd[base + end], nbd[base]
+            nbr[base], nbr[base + end] = nbr[base + end], nbr[base]
+            _sift_down(nbd, nbr, base, 0, end)
 
 
 @njit(cache=True, inline="always")
@@ -271,7 +299,7 @@ def _window(f, marker, kinds, tuples, lower, upper, assign, dist, n):
     return anchor, low * (1.0 - 1e-9) - 1e-9, high * (1.0 + 1e-9) + 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _search_into(
     cloud,
     candidates,
@@ -573,7 +601,7 @@ def search_batch(
     return n_solutions, solutions, scores, nodes, status
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _extend_one(
     cloud, partial, marker, features, kinds, tuples, lower, upper, weights, axis, base, allowed_reject,
     dist, used, assign, out_points, out_lost, passes,
