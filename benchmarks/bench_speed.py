@@ -27,11 +27,14 @@ Results: ``benchmarks/results/speed.md``, ``speed-labeling.csv`` and
 from __future__ import annotations
 
 import argparse
+import glob
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from datetime import datetime
 from pathlib import Path
@@ -150,6 +153,20 @@ def _child_pids() -> list[str]:
     return pids
 
 
+def _remove_memmaps(pid) -> None:
+    """Remove the folders a killed process's joblib left in shared memory.
+
+    joblib removes its memmapping folders (``/dev/shm`` by default, the
+    process id in the name) when its process ends normally; a fit stopped
+    with SIGKILL leaves them, and on this machine shared memory is RAM: a
+    few stopped fits held 7 GB, and the next fit's workers were killed for
+    lack of memory.
+    """
+    for base in ("/dev/shm", tempfile.gettempdir()):  # joblib's choice: /dev/shm where it exists
+        for folder in glob.glob(os.path.join(base, f"joblib_memmapping_folder_{pid}_*")):
+            shutil.rmtree(folder, ignore_errors=True)
+
+
 def fit_scaling(frame_counts, model_frames, timeout):
     """One fit per process: against training frames (15 markers), then against markers.
 
@@ -172,6 +189,7 @@ def fit_scaling(frame_counts, model_frames, timeout):
         except subprocess.TimeoutExpired:
             os.killpg(child.pid, signal.SIGKILL)
             child.communicate()
+            _remove_memmaps(child.pid)
             row = {"model": model_name, "fit s": f"> {timeout:.0f} (stopped)", "frames": n_frames,
                    "markers": len(MODELS[model_name])}
         else:

@@ -25,7 +25,7 @@ classic constraint-search devices:
 On gait-mcgill frames it needs 3-22 times fewer nodes than the fixed-order
 search (which keeps domains of its own over the two-marker checks where
 occlusions are allowed), but a node costs more (the checks it applies
-ahead): 1.3 times slower on frames with 4 occlusions, 3 times on complete
+ahead): 2 times slower on frames with 4 occlusions, 3-4 times on complete
 frames and raw clouds (``benchmarks/results/completion.md``). So the solver
 runs it only on the frames that the fixed-order search gives up at its
 budget, and only with ``PartialSolver(forward_fallback=True)``.
