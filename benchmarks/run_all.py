@@ -19,7 +19,8 @@ this run only (``fitted.py``), so every fit time reported was measured in
 this run (``--keep-cache`` reuses the default cache folder instead: faster,
 but fit times then come from the run that fitted). The component benchmarks
 (``bench_verifier.py``, ``bench_solver.py``, ``bench_ensemble.py``) run on
-their own. Writes ``run_all.md``: the steps, their run times, the machine.
+their own. Writes ``run_all.md``: the steps, their run times and exit codes, the
+machine; a step that fails ends the run, which then exits non-zero.
 """
 
 from __future__ import annotations
@@ -65,11 +66,12 @@ def main(argv=None):
             step_tic = time.perf_counter()
             done = subprocess.run(command, env=env, stdout=subprocess.DEVNULL)
             minutes = (time.perf_counter() - step_tic) / 60
-            rows.append((name, " ".join(["python", f"benchmarks/{script}", *command[2:]]), minutes))
+            rows.append((name, " ".join(["python", f"benchmarks/{script}", *command[2:]]), minutes, done.returncode))
             print(f"[run_all] {name}: {minutes:.1f} min, exit {done.returncode}", flush=True)
             if done.returncode != 0:
-                sys.exit(f"run_all: step {name} failed (exit {done.returncode})")
+                break  # the report still says what ran, and which step failed
     total = (time.perf_counter() - tic) / 60
+    failed = [name for name, _, _, code in rows if code != 0]
     lines = [
         "# All benchmarks",
         "",
@@ -78,14 +80,19 @@ def main(argv=None):
         f"{' --keep-cache' if args.keep_cache else ''}`; total {total:.1f} min"
         f"{'' if args.keep_cache else ', every labeler fitted in this run'}.",
         "",
-        "| step | command | minutes |",
-        "|---|---|---|",
-        *(f"| {name} | `{command}` | {minutes:.1f} |" for name, command, minutes in rows),
+        "| step | command | minutes | exit |",
+        "|---|---|---|---|",
+        *(f"| {name} | `{command}` | {minutes:.1f} | {code} |" for name, command, minutes, code in rows),
         "",
     ]
+    if failed:
+        lines += [f"Step {failed[0]} failed: the steps after it did not run; its results files, and theirs, are "
+                  "still those of an earlier run.", ""]
     if not args.quick and set(args.only) == set(STEPS):
         (HERE / "results" / "run_all.md").write_text("\n".join(lines))
     print("\n".join(lines))
+    if failed:
+        sys.exit(f"run_all: step {failed[0]} failed (exit {rows[-1][3]})")
 
 
 if __name__ == "__main__":
