@@ -13,7 +13,10 @@ the fallback recovers.
   the completion pass of its held-out people's frames (4 simulated
   occlusions, complete frames, raw clouds): ms per frame on one thread (best
   of 3), search nodes, frames over the default budget (200,000 nodes), and
-  whether the answers agree where both finish.
+  whether the answers agree where both finish. The fixed-order kernel runs
+  each frame in the order the solver climbed for its kind
+  (``sparse_order_``, ``dense_order_``), and once more in the strict
+  search's ``order_`` (what it ran before those orders existed).
 * Small training sets: the labeler the CLI trains on one straight walk of 3
   or 5 people (``--max-candidates 8 --max-solver-size 4 --target-hit-rate
   0.99``, as ``tests/test_cli.py``), on the raw clouds of a new person's
@@ -54,6 +57,8 @@ from sklearn_mocap.labeler import _COMPLETION_FORWARD_BUDGET  # noqa: E402
 from sklearn_mocap.utils import numba_threads  # noqa: E402
 
 KERNELS = {"fixed order": complete_batch, "forward checking": complete_batch_forward}
+#: The fixed-order kernel in the strict search's order, for comparison with the climbed orders.
+STRICT_ORDER = "fixed order, in order_"
 #: Where the default labeler's completion search starts, by its ``completion_mode``.
 _STARTS = {"alone": "each search from no label (its `completion_mode='alone'`)",
            "merge": "each search from no label (its `completion_mode='merge'`)",
@@ -83,6 +88,13 @@ def _completion_args(labeler, frames):
     return args, offsets
 
 
+def _in_climbed_orders(kernel, completion):
+    """``kernel`` with every frame in the order ``completion`` climbed for its kind (the ``order`` argument unread)."""
+    def run(points, offsets, mask, fixed, _order, *rest):
+        return completion._search_by_frame_kind(kernel, points, offsets, mask, fixed, rest)
+    return run
+
+
 def _run(kernel, args, repeats):
     """The kernel's output and its best time of ``repeats`` calls on one thread (after a compiling call)."""
     with numba_threads(1):
@@ -107,7 +119,9 @@ def kernel_costs(n_frames, n_raw_frames, repeats):
         frames = fold.conditions[key].frames[:n]
         args, _ = _completion_args(labeler, frames)
         outs = {}
-        for name, kernel in KERNELS.items():
+        completion = labeler.completion_
+        kernels = {name: _in_climbed_orders(kernel, completion) for name, kernel in KERNELS.items()}
+        for name, kernel in {**kernels, STRICT_ORDER: complete_batch}.items():
             out, seconds = _run(kernel, args, repeats)
             outs[name] = out
             nodes = out[4]
@@ -116,11 +130,13 @@ def kernel_costs(n_frames, n_raw_frames, repeats):
                          "nodes median": np.median(nodes), "nodes p99": np.percentile(nodes, 99),
                          "over budget": int((out[5] == SEARCH_BUDGET_EXCEEDED).sum())})
         done = np.logical_and.reduce([o[5] != SEARCH_BUDGET_EXCEEDED for o in outs.values()])
-        plain, forward = outs.values()
-        same = all(np.array_equal(a[done], b[done]) for a, b in zip(plain[:3], forward[:3]))
-        for row in rows[-2:]:
-            row["same answers where both finish"] = "yes" if same else "NO"
-        print(rows[-2:], flush=True)
+        plain = outs["fixed order"]
+        same = all(
+            np.array_equal(a[done], b[done]) for other in outs.values() for a, b in zip(plain[:3], other[:3])
+        )
+        for row in rows[-len(outs):]:
+            row["same answers where all finish"] = "yes" if same else "NO"
+        print(rows[-len(outs):], flush=True)
     return pd.DataFrame(rows)
 
 
@@ -143,7 +159,7 @@ def small_training_sets(root):
                  "8", "--max-solver-size", "4", "--target-hit-rate", "0.99"])
             labeler = joblib.load(model)
             args, offsets = _completion_args(labeler, capture.frames)
-            plain, seconds = _run(complete_batch, args, 1)
+            plain, seconds = _run(_in_climbed_orders(complete_batch, labeler.completion_), args, 1)
             over = plain[5] == SEARCH_BUDGET_EXCEEDED
             # The fallback as the solver runs it: the frames over budget, searched again.
             tic = time.perf_counter()
@@ -191,7 +207,9 @@ command: `{command.strip()}` ({(time.perf_counter() - tic) / 60:.1f} min).
 
 Fold 0's default labeler (`GroupKFold(4)` by person; held-out people HC032A HC036A HC040A),
 {start}: the completion pass's search by each kernel, one thread, best of {args.repeats}.
-A node is a point given to a marker. Budget: 200,000 nodes per frame.
+A node is a point given to a marker. Budget: 200,000 nodes per frame. Each frame in the order the solver
+climbed for its kind (`sparse_order_` where it has fewer points than markers, else `dense_order_`);
+"{STRICT_ORDER}": the fixed-order kernel in the strict search's order, as before those orders.
 
 {markdown_table(kernels, digits=3)}
 

@@ -41,8 +41,9 @@ DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn
 #: placement augmentation; 11: the labeler's default completion_mode='alone',
 #: with which ``completion_hit_rates_`` are measured; 12: the completion
 #: search tries its domains' points, so mining searches near their node
-#: budget may end elsewhere).
-_FORMAT_VERSION = 12
+#: budget may end elsewhere; 13: the completion solver's search orders
+#: climbed per kind of frame, ``sparse_order_`` and ``dense_order_``).
+_FORMAT_VERSION = 13
 
 
 def training_clutter(data, index):

@@ -47,6 +47,7 @@ __all__ = [
     "CompletionResult",
     "PartialSolver",
     "SearchResult",
+    "climb_completion_order",
     "closing_schedule",
     "fit_marker_order",
     "fit_search_order",
@@ -395,6 +396,156 @@ def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20
     return order, close_ptr, close_idx, anchors
 
 
+#: Training clouds the occlusion-tolerant search's orders are climbed on
+#: (:func:`climb_completion_order`): with markers occluded, and whole recorded
+#: clouds. On gait-mcgill, 100 and 50 found the orders 150 found.
+_CLIMB_SPARSE_FRAMES = 100
+_CLIMB_DENSE_FRAMES = 50
+
+#: Passes over every swap of two depths; the second mostly confirms the first.
+_CLIMB_PASSES = 2
+
+#: Nodes a climbing cloud may cost: past it a cloud counts as that many.
+_CLIMB_NODE_BUDGET = 20_000
+
+#: Nodes one climb may spend in all: bounds it for large models (34 markers
+#: have 561 swaps a pass). Fold 0's 15-marker completion solver on gait-mcgill
+#: spends 26 million on occluded frames (11 s, one thread) and 156 million on
+#: raw clouds (13 s; their nodes are cheaper), two passes each.
+_CLIMB_MAX_NODES = 200_000_000
+
+
+def climb_completion_order(verifier, points, offsets, order, check_order, *, max_occluded,
+                           n_passes=_CLIMB_PASSES, node_budget=_CLIMB_NODE_BUDGET, min_gain=0.005,
+                           max_nodes=_CLIMB_MAX_NODES):
+    """The marker order of the occlusion-tolerant search, improved by swaps measured on training clouds.
+
+    The domains of :func:`~sklearn_mocap._kernels.completion.complete_batch`
+    cut a branch where the markers left cannot take enough points, so its
+    cost depends on the order far more than the strict search's, and on the
+    kind of cloud: where markers must be declared occluded, an order that
+    meets the markers with the most telling two-marker checks first ends
+    wrong occlusion choices early. Hill climbing: every swap of two depths
+    is tried in turn and kept where the clouds' search nodes (each capped at
+    ``node_budget``) fall by more than ``min_gain``; it stops after
+    ``n_passes`` passes, a pass that changes nothing, or once the searches
+    have spent ``max_nodes`` nodes in all. The search is exact,
+    so an order changes how fast it is, not what it finds (except on clouds
+    past its node budget, which it gives up). Measured on gait-mcgill (fold
+    0's completion solver, frames of the held-out people): 4-occlusion
+    frames 1,984 -> 512 nodes a frame with the order climbed on training
+    frames with 4 occlusions, raw clouds 8,348 -> 6,336 with the order
+    climbed on training raw clouds; the labels equal.
+
+    Parameters
+    ----------
+    verifier : GeometricAdaBoostVerifier
+        Fitted verifier of the solver's markers.
+    points : ndarray of shape (n_points, 3)
+    offsets : ndarray of shape (n_frames + 1,)
+        CSR clouds to measure on.
+    order : ndarray of shape (n_markers,)
+        The order to start from (e.g. the strict search's, ``order_``).
+    check_order : ndarray of shape (n_features,)
+        The priority order of the checks (``close_idx_``).
+    max_occluded : int
+        Most markers a labeling may declare occluded.
+    n_passes : int, default=2
+    node_budget : int, default=20_000
+    min_gain : float, default=0.005
+        Relative fall of the nodes a swap must bring.
+    max_nodes : int, default=200_000_000
+        Nodes all the climb's searches may spend (the swaps after are not tried).
+
+    Returns
+    -------
+    order : ndarray of shape (n_markers,)
+
+    Examples
+    --------
+    >>> from sklearn_mocap.datasets import make_synthetic_gait
+    >>> from sklearn_mocap.frames import frames_to_csr
+    >>> from sklearn_mocap.simulation import simulate_frames
+    >>> from sklearn_mocap.solver import PartialSolver, climb_completion_order
+    >>> data = make_synthetic_gait(n_people=3, n_frames_per_person=100, random_state=0)
+    >>> solver = PartialSolver(subset=["LASI", "RASI", "SACR", "LTHI", "RTHI"], n_mining_rounds=0,
+    ...                        max_occluded=5, random_state=0).fit(data.marker_arrays)
+    >>> frames, _ = simulate_frames(data.marker_arrays[:, solver.subset_][:50], n_occlusions=2, random_state=0)
+    >>> order = climb_completion_order(solver.verifier_, *frames_to_csr(frames), solver.order_,
+    ...                                solver.close_idx_, max_occluded=5)
+    >>> sorted(order.tolist())
+    [0, 1, 2, 3, 4]
+    """
+    v = verifier
+    order = np.asarray(order, dtype=np.int64).copy()
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    offsets = np.ascontiguousarray(offsets, dtype=np.int64)
+    n_frames, n_markers = len(offsets) - 1, order.size
+    if n_markers < 2 or n_frames < 1 or len(points) == 0 or v.feature_kinds_.size == 0:
+        return order
+    mask = np.ones(len(points), dtype=np.bool_)
+    no_fixed = np.full((n_frames, n_markers), -1, dtype=np.int64)
+    check_order = np.ascontiguousarray(check_order, dtype=np.int64)
+
+    def nodes(candidate):
+        return int(complete_batch(
+            points, offsets, mask, no_fixed, candidate, check_order, v.feature_kinds_, v.feature_markers_,
+            v.feature_lower_, v.feature_upper_, v.vertical_axis_, min(_MIN_COMPLETION_MARKERS, n_markers),
+            int(max_occluded), int(node_budget), 1,
+        )[4].sum())
+
+    cost = spent = nodes(order)
+    for _ in range(int(n_passes)):
+        changed = False
+        for i in range(n_markers - 1):
+            for j in range(i + 1, n_markers):
+                if spent >= max_nodes:
+                    return order
+                swapped = order.copy()
+                swapped[i], swapped[j] = order[j], order[i]
+                c = nodes(swapped)
+                spent += c
+                if c < cost * (1.0 - min_gain):
+                    order, cost, changed = swapped, c, True
+        if not changed:
+            break
+    return order
+
+
+def _sparse_frames(offsets, mask, fixed):
+    """Per CSR frame, whether it has fewer free candidate points than markers to search (some must be occluded)."""
+    n_frames = len(offsets) - 1
+    point_frame = np.repeat(np.arange(n_frames), np.diff(offsets))
+    n_free = np.bincount(point_frame[mask], minlength=n_frames)
+    rows, cols = np.nonzero(fixed >= 0)
+    taken = mask[offsets[rows] + fixed[rows, cols]]
+    n_free = n_free - np.bincount(rows[taken], minlength=n_frames)
+    return n_free < (fixed < 0).sum(axis=1)
+
+
+def _by_frame_kind(kernel, sparse, dense_order, sparse_order, points, offsets, mask, fixed, *args):
+    """``kernel(points, offsets, mask, fixed, order, *args)`` with ``sparse_order`` for the frames where ``sparse`` holds.
+
+    The frames of each kind go to the kernel as their own CSR batch; the
+    outputs (one row per frame each) come back in the frames' order.
+    """
+    if sparse.all() or not sparse.any():
+        order = sparse_order if sparse.size and sparse.all() else dense_order
+        return kernel(points, offsets, mask, fixed, order, *args)
+    outputs = None
+    for frames, order in ((np.flatnonzero(~sparse), dense_order), (np.flatnonzero(sparse), sparse_order)):
+        take, sub_offsets = _sub_csr(offsets, frames)
+        part = kernel(
+            np.ascontiguousarray(points[take]), sub_offsets, np.ascontiguousarray(mask[take]),
+            np.ascontiguousarray(fixed[frames]), order, *args,
+        )
+        if outputs is None:
+            outputs = tuple(np.empty((sparse.size,) + out.shape[1:], dtype=out.dtype) for out in part)
+        for whole, out in zip(outputs, part):
+            whole[frames] = out
+    return outputs
+
+
 @dataclass
 class SearchResult:
     """What the tree search found, frame by frame.
@@ -479,14 +630,16 @@ _MINING_NODE_BUDGET = 20_000
 _MIN_COMPLETION_MARKERS = 3
 
 
-def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0, min_occlusions=0, clutter=None):
+def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0, min_occlusions=0, clutter=None,
+                   max_clutter=None):
     """CSR clouds of training frames and their true labels (``-1`` for ghosts).
 
     Every frame gets ``min_occlusions``..``n_occlusions`` markers removed and
     0..``n_ghosts`` stray points ("volume" ghosts) added, uniformly.
     ``clutter`` (one ``(k_i, 3)`` array per row of ``marker_arrays``, see
     :func:`_check_clutter`) adds each picked frame's own recorded non-model
-    points, labelled ``-1``, shuffled in with the markers.
+    points, labelled ``-1``, shuffled in with the markers: the ``max_clutter``
+    nearest to its markers (default ``_MAX_CLUTTER``), ``0`` for all of them.
     """
     usable = np.flatnonzero((~np.isnan(marker_arrays[:, :, 0])).sum(axis=1) >= 2)
     pick = usable if usable.size <= n_frames else np.sort(rng.choice(usable, n_frames, replace=False))
@@ -497,7 +650,8 @@ def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0, min_o
         marker_arrays[pick], n_occlusions=k, n_ghosts=ghosts, ghost_mode="volume", random_state=rng
     )
     if clutter is not None:
-        frames, labels = _add_clutter(frames, labels, [clutter[i] for i in pick], rng)
+        limit = _MAX_CLUTTER if max_clutter is None else max_clutter
+        frames, labels = _add_clutter(frames, labels, [clutter[i] for i in pick], rng, limit)
     points, offsets = frames_to_csr(frames)
     truth = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
     return points, offsets, truth
@@ -522,14 +676,14 @@ def _check_clutter(clutter, n_frames):
 _MAX_CLUTTER = 8
 
 
-def _add_clutter(frames, labels, clutter, rng):
-    """Each frame with its clutter points nearest to its markers (label ``-1``) appended, shuffled."""
+def _add_clutter(frames, labels, clutter, rng, max_clutter=_MAX_CLUTTER):
+    """Each frame with its ``max_clutter`` clutter points nearest to its markers (label ``-1``; ``0``: all) appended, shuffled."""
     out_frames, out_labels = [], []
     for f, lab, c in zip(frames, labels, clutter):
         if len(c) and len(f):
-            if len(c) > _MAX_CLUTTER:
+            if 0 < max_clutter < len(c):
                 near = np.sqrt(((c[:, None, :] - f[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
-                c = c[np.sort(np.argsort(near, kind="stable")[:_MAX_CLUTTER])]
+                c = c[np.sort(np.argsort(near, kind="stable")[:max_clutter])]
             f = np.concatenate([f, c])
             lab = np.concatenate([lab, np.full(len(c), -1, dtype=lab.dtype)])
             order = rng.permutation(len(f))
@@ -857,6 +1011,14 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
     anchors_ : ndarray of shape (n_subset,)
         Per depth, the feature whose interval windows the candidate points,
         or ``-1``.
+    sparse_order_, dense_order_ : ndarray of shape (n_subset,) or None
+        The orders of the occlusion-tolerant search (:meth:`complete`):
+        ``sparse_order_`` for frames with fewer free points than markers to
+        search (some must be declared occluded), ``dense_order_`` for the
+        others (complete frames, raw captures); each climbed from ``order_``
+        on training clouds of its kind (:func:`climb_completion_order`).
+        They change its speed, not its labels. ``None`` with
+        ``max_occluded=0`` or for a solver an ensemble search fitted.
     n_mined_negatives_ : int
         Wrong labelings added to the verifier's negatives by mining.
     check_mean_, check_std_ : ndarray of shape (n_checks,) or None
@@ -990,6 +1152,8 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         self.model_ = get_marker_model(self.markers, self.vertical_axis)
         marker_arrays = check_marker_arrays(X, self.model_.n_markers)
         self.subset_ = _check_subset(self.subset, self.model_)
+        # Mining searches in order_ until the orders of the search are climbed, last (a refit too).
+        self.sparse_order_ = self.dense_order_ = None
         sub_model = MarkerModel(
             tuple(self.model_.names[j] for j in self.subset_), self.model_.vertical_axis, name=self.model_.name
         )
@@ -1041,8 +1205,32 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
                 np.ascontiguousarray(marker_arrays[:, self.subset_], dtype=np.float64), v.feature_kinds_,
                 v.feature_markers_, v.vertical_axis_,
             )
+        if self.max_occluded > 0:
+            # Last, so that the draws of everything above stay what they were without it.
+            self._climb_completion_orders(given[0], given[2], rng)
         self.hit_rates_ = None
         return self
+
+    def _climb_completion_orders(self, marker_arrays, clutter, rng):
+        """``sparse_order_`` and ``dense_order_``, climbed on training clouds of each kind (see :func:`climb_completion_order`).
+
+        Sparse clouds: the subset's markers of training frames with
+        ``n_occlusions`` (at least one) of them removed. Dense clouds: whole
+        training frames (every model marker recorded, real gaps only) with all
+        of their ``clutter``, as a raw capture holds them.
+        """
+        n_occluded = min(max(int(self.n_occlusions), 1), self.subset_.size - 1)
+        sparse = _mining_frames(
+            marker_arrays[:, self.subset_], _CLIMB_SPARSE_FRAMES, n_occluded, rng, min_occlusions=n_occluded
+        )
+        dense = _mining_frames(marker_arrays, _CLIMB_DENSE_FRAMES, 0, rng, clutter=clutter, max_clutter=0)
+        with numba_threads(self.n_jobs):
+            self.sparse_order_, self.dense_order_ = (
+                climb_completion_order(
+                    self.verifier_, points, offsets, self.order_, self.close_idx_, max_occluded=self.max_occluded
+                )
+                for points, offsets, _ in (sparse, dense)
+            )
 
     def _mine(self, problem, mining):
         """Hard-negative mining: add the wrong labelings the search accepts, select again."""
@@ -1118,6 +1306,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         problem = self.verifier_._fit_from_evidence(evidence, self.subset_)
         problem = self._mine(problem, mining)
         self.check_mean_ = self.check_std_ = None
+        self.sparse_order_ = self.dense_order_ = None
         self.hit_rates_ = None
         return self
 
@@ -1219,8 +1408,8 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
             limit,
         )
         with numba_threads(self.n_jobs):
-            labels, best, n_best, solutions, nodes, status = complete_batch(
-                points, offsets, mask, fixed, *search, budget, n_solutions
+            labels, best, n_best, solutions, nodes, status = self._search_by_frame_kind(
+                complete_batch, points, offsets, mask, fixed, search[1:], budget, n_solutions
             )
             redo = np.flatnonzero(status == SEARCH_BUDGET_EXCEEDED) if forward_fallback else np.empty(0, dtype=int)
             if redo.size:
@@ -1247,6 +1436,22 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
             labels, best, n_best, solutions, nodes, status == SEARCH_BUDGET_EXCEEDED, status == SEARCH_FIXED_REJECTED,
             tie_broken, relaxed,
         )
+
+    def _search_by_frame_kind(self, kernel, points, offsets, mask, fixed, search, *args):
+        """A completion kernel over CSR frames, each in the marker order climbed for its kind.
+
+        ``search`` holds the kernel's arguments after the order. Frames with
+        fewer free candidate points than markers to search get
+        ``sparse_order_``, the others ``dense_order_``; a solver fitted
+        before those existed (or with ``max_occluded=0``) searches every
+        frame in ``order_``.
+        """
+        dense_order = getattr(self, "dense_order_", None)
+        sparse_order = getattr(self, "sparse_order_", None)
+        dense_order = self.order_ if dense_order is None else dense_order
+        sparse_order = dense_order if sparse_order is None else sparse_order
+        sparse = _sparse_frames(offsets, mask, fixed)
+        return _by_frame_kind(kernel, sparse, dense_order, sparse_order, points, offsets, mask, fixed, *search, *args)
 
     def _break_ties(self, points, offsets, candidates, fixed, labels, n_best, solutions, done, lower, upper):
         """The tie breaks the parameters ask for, over a search's best labelings; returns the labels and the frames decided.
@@ -1304,10 +1509,10 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
             )
         take, sub_offsets = _sub_csr(offsets, redo)
         sub_points = np.ascontiguousarray(points[take])
-        wide = search[:4] + (lower, upper) + search[6:]
-        found, _, n_best, solutions, _, status = complete_batch_with_outliers(
-            sub_points, sub_offsets, np.ascontiguousarray(free[take]), labels[redo], *wide, budget, n_solutions,
-            outer_lower, outer_upper, int(outliers),
+        wide = search[1:4] + (lower, upper) + search[6:]
+        found, _, n_best, solutions, _, status = self._search_by_frame_kind(
+            complete_batch_with_outliers, sub_points, sub_offsets, np.ascontiguousarray(free[take]), labels[redo],
+            wide, budget, n_solutions, outer_lower, outer_upper, int(outliers),
         )
         if tie_break:
             found, _ = self._break_ties(

@@ -16,7 +16,13 @@ from sklearn_mocap.datasets import load_gait, make_synthetic_gait
 from sklearn_mocap.frames import frames_to_csr, markers_to_frames
 from sklearn_mocap.simulation import add_ghosts, occlude, random_rigid_motion
 from sklearn_mocap.markers import HELEN_HAYES
-from sklearn_mocap.solver import PartialSolver, _placed_copies, closing_schedule, fit_search_order
+from sklearn_mocap.solver import (
+    PartialSolver,
+    _placed_copies,
+    climb_completion_order,
+    closing_schedule,
+    fit_search_order,
+)
 from sklearn_mocap.verifier import GeometricAdaBoostVerifier
 
 
@@ -253,6 +259,67 @@ def test_fit_search_order_is_a_permutation_with_a_complete_schedule(solver, peop
     for depth, f in enumerate(anchors):
         if f >= 0:
             assert kinds[f] in (0, 5) and f in idx[ptr[depth] : ptr[depth + 1]]
+
+
+@pytest.fixture(scope="module")
+def occlusion_solver(people, split):
+    """A 15-marker solver for occluded frames: it climbs an order of its search per kind of frame."""
+    train, _ = split
+    model = PartialSolver(verifier=_verifier(), max_occluded=15, n_occlusions=3, n_mining_frames=100,
+                          n_mining_rounds=0, random_state=0)
+    return model.fit(people.marker_arrays[train])
+
+
+def test_climbed_search_orders_only_change_speed(occlusion_solver, people, split):
+    """Occluded, complete and cluttered frames, alone and mixed in a batch, get the labels of ``order_``."""
+    import copy
+
+    solver = occlusion_solver
+    for order in (solver.sparse_order_, solver.dense_order_):
+        assert sorted(order.tolist()) == list(range(15))
+    assert not np.array_equal(solver.sparse_order_, solver.order_)  # else this test shows nothing
+    plain = copy.deepcopy(solver)
+    plain.sparse_order_ = plain.dense_order_ = None
+    _, test = split
+    arrays = people.marker_arrays[test][::10]
+    occluded, truth = markers_to_frames(occlude(arrays, 3, random_state=1), random_state=2)
+    complete, _ = markers_to_frames(arrays, random_state=3)
+    cluttered, _ = add_ghosts(occluded, truth, 6, mode="volume", random_state=4)
+    mixed = [f for trio in zip(occluded, complete, cluttered) for f in trio]
+    for frames in (occluded, complete, cluttered, mixed, []):
+        for got, want in zip(solver.complete(frames), plain.complete(frames), strict=True):
+            np.testing.assert_array_equal(got, want)
+    # The climbed order of occluded frames searches them with fewer nodes (on these, new walks).
+    points, offsets = frames_to_csr(occluded)
+    search = dict(points=points, offsets=offsets, mask=np.ones(len(points), dtype=np.bool_),
+                  fixed=np.full((len(occluded), 15), -1, dtype=np.int64), tie_break=False, relax=False)
+    assert solver._complete_csr(**search).nodes.sum() < plain._complete_csr(**search).nodes.sum()
+
+
+def test_climbing_never_costs_more_nodes_on_its_own_clouds(occlusion_solver, people, split):
+    from sklearn_mocap._kernels.completion import complete_batch
+
+    solver, v = occlusion_solver, occlusion_solver.verifier_
+    train, _ = split
+    frames, _ = markers_to_frames(occlude(people.marker_arrays[train][::20], 4, random_state=5), random_state=6)
+    points, offsets = frames_to_csr(frames)
+    start = np.arange(15, dtype=np.int64)[::-1].copy()  # a poor order to start from
+    order = climb_completion_order(v, points, offsets, start, solver.close_idx_, max_occluded=15, n_passes=1)
+    assert sorted(order.tolist()) == list(range(15))
+
+    def nodes(o):
+        return complete_batch(
+            points, offsets, np.ones(len(points), np.bool_), np.full((len(frames), 15), -1, dtype=np.int64), o,
+            solver.close_idx_, v.feature_kinds_, v.feature_markers_, v.feature_lower_, v.feature_upper_, 2, 3, 15,
+            20_000, 1,
+        )[4].sum()
+
+    assert nodes(order) < nodes(start)
+    # No nodes to spend beyond measuring the start, or nothing to climb on: the start comes back.
+    spent = climb_completion_order(v, points, offsets, start, solver.close_idx_, max_occluded=15, max_nodes=1)
+    np.testing.assert_array_equal(spent, start)
+    empty = climb_completion_order(v, np.empty((0, 3)), np.zeros(1, np.int64), start, solver.close_idx_, max_occluded=15)
+    np.testing.assert_array_equal(empty, start)
 
 
 @pytest.mark.real_data
