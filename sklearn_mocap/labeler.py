@@ -69,11 +69,13 @@ _COMPLETION_SCALES = (0.95, 1.05)
 _COMPLETION_PLACEMENTS = (-40.0, 40.0)
 #: Frames the fixed-order search gives up at its node budget are searched
 #: again with forward checking (``PartialSolver.forward_fallback``): 8.6 % of
-#: the present markers of gait-mcgill raw clouds were in such frames.
+#: the present markers of gait-mcgill raw clouds were in such frames; with the
+#: search's climbed orders, 225 of fold 0's 1,799 raw clouds (223 of them the
+#: probable mislabel HC040A14's) and none of the other folds'.
 _COMPLETION_FORWARD_FALLBACK = True
-#: Its own node budget (``PartialSolver.forward_node_budget``): on gait-mcgill
-#: raw clouds it finishes 246 of the 312 frames it gets within 20,000 nodes
-#: (65 of the other 66 are fold 0's, where the probable mislabel is); those cost most.
+#: Its own node budget (``PartialSolver.forward_node_budget``): of those 225 it
+#: finishes 73 within 20,000 nodes (median 7,990; 48 within 10,000, 5 within
+#: 5,000), and the ones it gives up cost most.
 _COMPLETION_FORWARD_BUDGET = 20_000
 #: Its relaxed search (``PartialSolver.relaxed_margin``): intervals widened by 3 % of their
 #: width on each side; most true labelings of new people that fail a check fail it by less.

@@ -432,10 +432,11 @@ def climb_completion_order(verifier, points, offsets, order, check_order, *, max
     have spent ``max_nodes`` nodes in all. The search is exact,
     so an order changes how fast it is, not what it finds (except on clouds
     past its node budget, which it gives up). Measured on gait-mcgill (fold
-    0's completion solver, frames of the held-out people): 4-occlusion
-    frames 1,984 -> 512 nodes a frame with the order climbed on training
-    frames with 4 occlusions, raw clouds 8,348 -> 6,336 with the order
-    climbed on training raw clouds; the labels equal.
+    0's completion solver, frames of the held-out people,
+    ``benchmarks/results/completion.md``): 4-occlusion frames 1,994 -> 508
+    nodes a frame (0.732 -> 0.389 ms) with the order climbed on training
+    frames with 4 occlusions, raw clouds 8,290 -> 7,092 with the order
+    climbed on training raw clouds; the answers equal.
 
     Parameters
     ----------
@@ -850,12 +851,15 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         markers unlabeled for long stretches (without its frames: 87.27 ->
         90.30 %, 0.18 -> 0.17 %); raw clouds label about twice as slowly
         (one core, fold 0's people: 72 -> 34 frames/s, ``speed.md``).
-        With small training sets it is what labels the raw clouds at all
-        (``benchmarks/results/completion.md``, the labeler trained on one
-        walk: 5 people, recall 66 -> 89 %, no wrong label; 3 people, 1 ->
-        34 %, with 16 % of the labels wrong, at the labeler's
-        ``forward_node_budget`` of 20,000 and with its relaxed search).
-        Hard-negative mining never uses it.
+        With small training sets it was what labeled the raw clouds at all
+        (the labeler trained on one walk: 5 people, recall 66 -> 89 %, no
+        wrong label; 3 people, 1 -> 34 %, with 16 % of the labels wrong);
+        those searches now finish within the first budget
+        (``benchmarks/results/completion.md``). Since the search runs in the
+        orders climbed per kind of frame (``sparse_order_``,
+        ``dense_order_``), only fold 0's raw clouds get here: 225 of 1,799,
+        223 of them HC040A14's; it finishes 73 (scratch probe, one thread:
+        21 s for the 225). Hard-negative mining never uses it.
     forward_node_budget : int or None, default=None
         Assignments the forward-checking search tries per frame
         (``forward_fallback``) before giving the frame up; ``None``:

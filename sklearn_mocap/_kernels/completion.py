@@ -29,7 +29,8 @@ unassigned), and looks for the labelings with the most markers assigned:
   occluded leaves its point to markers that cannot take it: that branch
   ends at once instead of at the last depth (gait-mcgill frames with 4
   occlusions: 13,193 nodes a frame without domains, 1,994 with them and
-  the points one marker alone can take, same labels:
+  the points one marker alone can take, 508 in the order the solver
+  climbs for such frames, same labels:
   ``benchmarks/results/completion.md``). A depth then
   tries its domain's points, lowest index first, instead of a window;
 * the answer is what every best labeling agrees on (the labeling matrix's
