@@ -398,7 +398,10 @@ def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20
 
 #: Training clouds the occlusion-tolerant search's orders are climbed on
 #: (:func:`climb_completion_order`): with markers occluded, and whole recorded
-#: clouds. On gait-mcgill, 100 and 50 found the orders 150 found.
+#: clouds. On gait-mcgill (fold 0), 100 of each kind and two passes gave the
+#: held-out frames the node counts of 150 and three passes; whole clouds cost
+#: several times the nodes, so 50 of them (fold 1: its held-out raw clouds
+#: 16,322 -> 8,616 nodes a frame).
 _CLIMB_SPARSE_FRAMES = 100
 _CLIMB_DENSE_FRAMES = 50
 
