@@ -412,10 +412,14 @@ _CLIMB_PASSES = 2
 _CLIMB_NODE_BUDGET = 20_000
 
 #: Nodes one climb may spend in all: bounds it for large models (34 markers
-#: have 561 swaps a pass). Fold 0's 15-marker completion solver on gait-mcgill
-#: spends 26 million on occluded frames (11 s, one thread) and 156 million on
-#: raw clouds (13 s; their nodes are cheaper), two passes each.
+#: have 561 swaps a pass) and weak verifiers. Fold 0's 15-marker completion
+#: solver on gait-mcgill spends 26 million on occluded clouds (11 s, one
+#: thread; folds 1-3: 37-39 million) and 156 million on whole clouds (13 s),
+#: two passes each. A node of occluded clouds costs more (the domains' work)
+#: and a weak verifier's climb needs many more of them (the tests' synthetic
+#: solvers spent 200 million, 27 s of a 33 s fit), so that climb stops sooner.
 _CLIMB_MAX_NODES = 200_000_000
+_CLIMB_MAX_SPARSE_NODES = 60_000_000
 
 
 def climb_completion_order(verifier, points, offsets, order, check_order, *, max_occluded,
@@ -1234,9 +1238,10 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         with numba_threads(self.n_jobs):
             self.sparse_order_, self.dense_order_ = (
                 climb_completion_order(
-                    self.verifier_, points, offsets, self.order_, self.close_idx_, max_occluded=self.max_occluded
+                    self.verifier_, points, offsets, self.order_, self.close_idx_, max_occluded=self.max_occluded,
+                    max_nodes=max_nodes,
                 )
-                for points, offsets, _ in (sparse, dense)
+                for (points, offsets, _), max_nodes in ((sparse, _CLIMB_MAX_SPARSE_NODES), (dense, _CLIMB_MAX_NODES))
             )
 
     def _mine(self, problem, mining):
