@@ -16,7 +16,9 @@ the fallback recovers.
   whether the answers agree where both finish. The fixed-order kernel runs
   each frame in the order the solver climbed for its kind
   (``sparse_order_``, ``dense_order_``), and once more in the strict
-  search's ``order_`` (what it ran before those orders existed).
+  search's ``order_`` (what it ran before those orders existed); the
+  forward kernel, as the solver's fallback runs it, gets ``order_`` (it
+  only breaks ties by the order).
 * Small training sets: the labeler the CLI trains on one straight walk of 3
   or 5 people (``--max-candidates 8 --max-solver-size 4 --target-hit-rate
   0.99``, as ``tests/test_cli.py``), on the raw clouds of a new person's
@@ -56,7 +58,6 @@ from sklearn_mocap.frames import frames_to_csr  # noqa: E402
 from sklearn_mocap.labeler import _COMPLETION_FORWARD_BUDGET  # noqa: E402
 from sklearn_mocap.utils import numba_threads  # noqa: E402
 
-KERNELS = {"fixed order": complete_batch, "forward checking": complete_batch_forward}
 #: The fixed-order kernel in the strict search's order, for comparison with the climbed orders.
 STRICT_ORDER = "fixed order, in order_"
 #: Where the default labeler's completion search starts, by its ``completion_mode``.
@@ -120,8 +121,9 @@ def kernel_costs(n_frames, n_raw_frames, repeats):
         args, _ = _completion_args(labeler, frames)
         outs = {}
         completion = labeler.completion_
-        kernels = {name: _in_climbed_orders(kernel, completion) for name, kernel in KERNELS.items()}
-        for name, kernel in {**kernels, STRICT_ORDER: complete_batch}.items():
+        kernels = {"fixed order": _in_climbed_orders(complete_batch, completion),
+                   "forward checking": complete_batch_forward, STRICT_ORDER: complete_batch}
+        for name, kernel in kernels.items():
             out, seconds = _run(kernel, args, repeats)
             outs[name] = out
             nodes = out[4]
@@ -207,9 +209,10 @@ command: `{command.strip()}` ({(time.perf_counter() - tic) / 60:.1f} min).
 
 Fold 0's default labeler (`GroupKFold(4)` by person; held-out people HC032A HC036A HC040A),
 {start}: the completion pass's search by each kernel, one thread, best of {args.repeats}.
-A node is a point given to a marker. Budget: 200,000 nodes per frame. Each frame in the order the solver
-climbed for its kind (`sparse_order_` where it has fewer points than markers, else `dense_order_`);
-"{STRICT_ORDER}": the fixed-order kernel in the strict search's order, as before those orders.
+A node is a point given to a marker. Budget: 200,000 nodes per frame. "Fixed order": each frame in the order
+the solver climbed for its kind (`sparse_order_` where it has fewer points than markers, else `dense_order_`);
+"{STRICT_ORDER}": the same kernel in the strict search's order, as before those orders; forward checking
+in `order_`, which only breaks its ties, as the solver's fallback runs it.
 
 {markdown_table(kernels, digits=3)}
 
