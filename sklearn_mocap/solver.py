@@ -405,7 +405,8 @@ def fit_search_order(verifier, points, offsets, *, min_score=1.0, node_budget=20
 _CLIMB_SPARSE_FRAMES = 100
 _CLIMB_DENSE_FRAMES = 50
 
-#: Passes over every swap of two depths; the second mostly confirms the first.
+#: Passes over every swap of two depths (on gait-mcgill fold 0, a third pass
+#: and 150 clouds gave the held-out frames the same nodes).
 _CLIMB_PASSES = 2
 
 #: Nodes a climbing cloud may cost: past it a cloud counts as that many.
@@ -537,9 +538,10 @@ def _by_frame_kind(kernel, sparse, dense_order, sparse_order, points, offsets, m
     The frames of each kind go to the kernel as their own CSR batch; the
     outputs (one row per frame each) come back in the frames' order.
     """
-    if sparse.all() or not sparse.any():
-        order = sparse_order if sparse.size and sparse.all() else dense_order
-        return kernel(points, offsets, mask, fixed, order, *args)
+    if not sparse.any():
+        return kernel(points, offsets, mask, fixed, dense_order, *args)
+    if sparse.all():
+        return kernel(points, offsets, mask, fixed, sparse_order, *args)
     outputs = None
     for frames, order in ((np.flatnonzero(~sparse), dense_order), (np.flatnonzero(sparse), sparse_order)):
         take, sub_offsets = _sub_csr(offsets, frames)
@@ -638,8 +640,14 @@ _MINING_NODE_BUDGET = 20_000
 _MIN_COMPLETION_MARKERS = 3
 
 
+#: Clutter points added to a mining cloud: those nearest to the frame's markers
+#: (the ones a wrong labeling can use; far ones only cost search nodes). 16
+#: measured worse than 8 on raw clouds (fold 3: recall 16 % against 34 %).
+_MAX_CLUTTER = 8
+
+
 def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0, min_occlusions=0, clutter=None,
-                   max_clutter=None):
+                   max_clutter=_MAX_CLUTTER):
     """CSR clouds of training frames and their true labels (``-1`` for ghosts).
 
     Every frame gets ``min_occlusions``..``n_occlusions`` markers removed and
@@ -647,7 +655,7 @@ def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0, min_o
     ``clutter`` (one ``(k_i, 3)`` array per row of ``marker_arrays``, see
     :func:`_check_clutter`) adds each picked frame's own recorded non-model
     points, labelled ``-1``, shuffled in with the markers: the ``max_clutter``
-    nearest to its markers (default ``_MAX_CLUTTER``), ``0`` for all of them.
+    nearest to its markers, ``None`` for all of them.
     """
     usable = np.flatnonzero((~np.isnan(marker_arrays[:, :, 0])).sum(axis=1) >= 2)
     pick = usable if usable.size <= n_frames else np.sort(rng.choice(usable, n_frames, replace=False))
@@ -658,8 +666,7 @@ def _mining_frames(marker_arrays, n_frames, n_occlusions, rng, n_ghosts=0, min_o
         marker_arrays[pick], n_occlusions=k, n_ghosts=ghosts, ghost_mode="volume", random_state=rng
     )
     if clutter is not None:
-        limit = _MAX_CLUTTER if max_clutter is None else max_clutter
-        frames, labels = _add_clutter(frames, labels, [clutter[i] for i in pick], rng, limit)
+        frames, labels = _add_clutter(frames, labels, [clutter[i] for i in pick], rng, max_clutter)
     points, offsets = frames_to_csr(frames)
     truth = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
     return points, offsets, truth
@@ -678,18 +685,12 @@ def _check_clutter(clutter, n_frames):
     return out
 
 
-#: Clutter points added to a mining cloud: those nearest to the frame's markers
-#: (the ones a wrong labeling can use; far ones only cost search nodes). 16
-#: measured worse than 8 on raw clouds (fold 3: recall 16 % against 34 %).
-_MAX_CLUTTER = 8
-
-
 def _add_clutter(frames, labels, clutter, rng, max_clutter=_MAX_CLUTTER):
-    """Each frame with its ``max_clutter`` clutter points nearest to its markers (label ``-1``; ``0``: all) appended, shuffled."""
+    """Each frame with its ``max_clutter`` clutter points nearest to its markers (label ``-1``; ``None``: all) appended, shuffled."""
     out_frames, out_labels = [], []
     for f, lab, c in zip(frames, labels, clutter):
         if len(c) and len(f):
-            if 0 < max_clutter < len(c):
+            if max_clutter is not None and len(c) > max_clutter:
                 near = np.sqrt(((c[:, None, :] - f[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
                 c = c[np.sort(np.argsort(near, kind="stable")[:max_clutter])]
             f = np.concatenate([f, c])
@@ -1234,7 +1235,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         sparse = _mining_frames(
             marker_arrays[:, self.subset_], _CLIMB_SPARSE_FRAMES, n_occluded, rng, min_occlusions=n_occluded
         )
-        dense = _mining_frames(marker_arrays, _CLIMB_DENSE_FRAMES, 0, rng, clutter=clutter, max_clutter=0)
+        dense = _mining_frames(marker_arrays, _CLIMB_DENSE_FRAMES, 0, rng, clutter=clutter, max_clutter=None)
         with numba_threads(self.n_jobs):
             self.sparse_order_, self.dense_order_ = (
                 climb_completion_order(
