@@ -1326,10 +1326,11 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
     def measure_hit_rates(self, frames, labels, min_answers=1):
         """Per-marker hit rates P_i(S) on labeled frames (paper Sec. 3.1).
 
-        The hit rate of marker ``i`` is the share of the solver's answers that
-        label ``i`` correctly: how far a proposal of this solver can be
+        The hit rate of marker ``i`` is the share of the solver's labels for
+        ``i`` that are right: how far a proposal of this solver can be
         trusted. Frames without an answer do not count; the answer rate is
-        stored beside it.
+        stored beside it. With ``max_occluded > 0`` the labels are those of
+        :meth:`complete` (a marker it declares occluded gives no label).
 
         Parameters
         ----------
@@ -1338,7 +1339,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         labels : list of array-like of shape (n_points,)
             Their true labels (full-model indices, ``-1`` for no marker).
         min_answers : int, default=1
-            Fewer answers than this leave the hit rates undefined (NaN):
+            A marker labeled in fewer frames has an undefined hit rate (NaN):
             a solver that almost never answers has not shown anything.
 
         Returns
@@ -1351,19 +1352,41 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         frames, mask = check_frames(frames, return_mask=True)
         labels = check_labels(labels, frames, self.model_.n_markers, marker_names=self.model_.names, mask=mask)
         points, offsets = frames_to_csr(frames, check=False)
-        result = self._search_csr(points, offsets, np.ones(len(points), dtype=np.bool_))
+        given = self._labels_csr(points, offsets, np.ones(len(points), dtype=np.bool_))
         truth = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
-        self.hit_rates_ = self._hit_rates_from(result, offsets, truth, min_answers)
+        self.hit_rates_ = self._hit_rates_of_labels(given, offsets, truth, min_answers)
         return self.hit_rates_
 
-    def _hit_rates_from(self, result, offsets, truth, min_answers):
-        answered = np.flatnonzero(result.answered)
-        self.n_answers_ = int(answered.size)
-        self.answer_rate_ = answered.size / max(len(offsets) - 1, 1)
-        if answered.size < max(min_answers, 1):
-            return np.full(len(self.subset_), np.nan)
-        chosen = result.solutions[answered, 0] + offsets[answered, None]
-        return (truth[chosen] == self.subset_[None, :]).mean(axis=0)
+    def _hit_rates_of_labels(self, labels, offsets, truth, min_answers):
+        """Per marker, the share of its labels (``labels``: point per frame and subset marker, -1 none) that are right.
+
+        A marker labeled in fewer than ``min_answers`` frames gets NaN. Sets
+        ``n_answers_`` and ``answer_rate_`` (frames with at least one label).
+        """
+        given = labels >= 0
+        self.n_answers_ = int(given.any(axis=1).sum())
+        self.answer_rate_ = self.n_answers_ / max(len(offsets) - 1, 1)
+        frame, local = np.nonzero(given)
+        right = truth[labels[frame, local] + offsets[frame]] == self.subset_[local]
+        n_right = np.bincount(local[right], minlength=self.subset_.size)
+        counts = given.sum(axis=0)
+        return np.where(counts >= max(min_answers, 1), n_right / np.maximum(counts, 1), np.nan)
+
+    def _labels_csr(self, points, offsets, mask):
+        """Per frame and subset marker, the point this solver labels with it (``-1``: none).
+
+        The strict search labels every marker of an answered frame (one
+        labeling accepted) and none elsewhere; with ``max_occluded > 0`` the
+        occlusion-tolerant search labels what its best labelings agree on.
+        """
+        n_frames = len(offsets) - 1
+        if self.max_occluded > 0:
+            no_fixed = np.full((n_frames, self.subset_.size), -1, dtype=np.int64)
+            return self._complete_csr(points, offsets, mask, no_fixed).labels
+        result = self._search_csr(points, offsets, mask)
+        if n_frames == 0:
+            return np.full((0, self.subset_.size), -1, dtype=np.int64)
+        return np.where(result.answered[:, None], result.solutions[:, 0], -1)
 
     def _search_csr(self, points, offsets, mask, max_solutions=None):
         v = self.verifier_

@@ -296,6 +296,26 @@ def test_climbed_search_orders_only_change_speed(occlusion_solver, people, split
     assert solver._complete_csr(**search).nodes.sum() < plain._complete_csr(**search).nodes.sum()
 
 
+def test_hit_rates_of_an_occlusion_tolerant_solver_count_the_labels_it_gives(occlusion_solver, people, split):
+    """With ``max_occluded > 0`` a marker's hit rate is over the labels of :meth:`complete`, as ``predict`` gives them."""
+    solver = occlusion_solver
+    _, test = split
+    frames, truth = markers_to_frames(occlude(people.marker_arrays[test][::10], 3, random_state=5), random_state=6)
+    # Marker 0 taken out of the truth of every other frame: its labels there count as wrong.
+    truth = [t.copy() for t in truth]
+    for t in truth[::2]:
+        t[t == 0] = -1
+    rates = solver.measure_hit_rates(frames, truth)
+    given = solver.complete(frames)
+    for j, marker in enumerate(solver.subset_):
+        labeled = [(g == marker).sum() for g in given]
+        right = [((g == marker) & (t == marker)).sum() for g, t in zip(given, truth)]
+        assert rates[j] == pytest.approx(sum(right) / sum(labeled))
+    assert rates[0] < 1.0 and np.nanmin(rates[1:]) > 0.9
+    # Every frame has 3 of the 15 markers occluded: the strict search would answer none of them.
+    assert solver.answer_rate_ == np.mean([(g >= 0).any() for g in given]) and solver.answer_rate_ > 0.5
+
+
 def test_climbing_never_costs_more_nodes_on_its_own_clouds(occlusion_solver, people, split):
     from sklearn_mocap._kernels.completion import complete_batch
 

@@ -52,8 +52,8 @@ def _evaluate_subset(evidence, template, solver_params, subset, seed, mining, va
             solver._fit_from_evidence(evidence, template, seed, mining)
         if solver.verifier_.feature_kinds_.size:
             points, offsets, truth = validation
-            result = solver._search_csr(points, offsets, np.ones(len(points), dtype=np.bool_))
-            rates = solver._hit_rates_from(result, offsets, truth, min_answers)
+            labels = solver._labels_csr(points, offsets, np.ones(len(points), dtype=np.bool_))
+            rates = solver._hit_rates_of_labels(labels, offsets, truth, min_answers)
             solver.hit_rates_ = rates
             hit_rates[list(subset)] = rates
             answer_rate = solver.answer_rate_
@@ -420,12 +420,12 @@ class PartialSolverEnsembleSearch(BaseEstimator):
         all_points, all_markers, all_hits = [], [], []
         mask = np.ones(len(points), dtype=np.bool_)
         for solver in self.solvers_:
-            result = solver._search_csr(points, offsets, mask)
-            answered = np.flatnonzero(result.answered)
+            labels = solver._labels_csr(points, offsets, mask)
             for local in np.flatnonzero(solver.trusted_):
-                all_points.append(result.solutions[answered, 0, local] + offsets[answered])
-                all_markers.append(np.full(answered.size, solver.subset_[local], dtype=np.int64))
-                all_hits.append(np.full(answered.size, solver.hit_rates_[local]))
+                given = np.flatnonzero(labels[:, local] >= 0)
+                all_points.append(labels[given, local] + offsets[given])
+                all_markers.append(np.full(given.size, solver.subset_[local], dtype=np.int64))
+                all_hits.append(np.full(given.size, solver.hit_rates_[local]))
         if all_points:
             return resolve_proposals(
                 point_frame, np.concatenate(all_points), np.concatenate(all_markers), self.model_.n_markers,
