@@ -42,8 +42,10 @@ DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn
 #: with which ``completion_hit_rates_`` are measured; 12: the completion
 #: search tries its domains' points, so mining searches near their node
 #: budget may end elsewhere; 13: the completion solver's search orders
-#: climbed per kind of frame, ``sparse_order_`` and ``dense_order_``).
-_FORMAT_VERSION = 13
+#: climbed per kind of frame, ``sparse_order_`` and ``dense_order_``; 14:
+#: the labelers cached under 13 (fitted before the climb's node caps) have
+#: another ``dense_order_`` on fold 0 than a fit now gives, same labels).
+_FORMAT_VERSION = 14
 
 
 def training_clutter(data, index):

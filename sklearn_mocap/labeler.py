@@ -168,9 +168,12 @@ def _merge(offsets, ensemble_labels, completion_labels, n_markers):
     return labels
 
 
-def _fit_completion(solver, arrays, groups, clutter):
+def _fit_completion(solver, arrays, groups, clutter, climb_orders=True):
     """``solver`` fitted on one training set (a helper that ``Parallel`` can send to a worker)."""
-    return solver.fit(arrays, groups=groups, clutter=clutter)
+    if climb_orders:
+        return solver.fit(arrays, groups=groups, clutter=clutter)
+    solver._validate_params()
+    return solver._fit(arrays, groups, clutter, climb_orders=False)
 
 
 def _label_chunk(ensemble, completion, frames, mode, evidence=True):
@@ -537,9 +540,11 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
             # one thread (much of a fit's time is in steps that use one thread anyway).
             n_workers = min(len(training_sets), effective_n_jobs(self.n_jobs))
             inner_jobs = self.n_jobs if n_workers == 1 else 1
+            # The twin labels the validation frames once: its search orders are not climbed
+            # (the climb only speeds the search up; on gait-mcgill it costs ~24 s of a thread).
             self.completion_, twin = Parallel(n_jobs=n_workers)(
-                delayed(_fit_completion)(clone(template).set_params(n_jobs=inner_jobs), *training)
-                for training in training_sets
+                delayed(_fit_completion)(clone(template).set_params(n_jobs=inner_jobs), *training, climb)
+                for training, climb in zip(training_sets, (True, False))
             )
             self.completion_.set_params(n_jobs=self.n_jobs)
             self.completion_hit_rates_ = self._measure_completion(twin.set_params(n_jobs=self.n_jobs))

@@ -1161,6 +1161,14 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         -------
         self : PartialSolver
         """
+        return self._fit(X, groups, clutter)
+
+    def _fit(self, X, groups, clutter, climb_orders=True):
+        """:meth:`fit`; ``climb_orders=False`` leaves the search in ``order_`` (same labels, slower search).
+
+        For a solver that searches a few frames once (the labeler's twin that
+        measures the completion pass): the climb costs more than it saves.
+        """
         self.model_ = get_marker_model(self.markers, self.vertical_axis)
         marker_arrays = check_marker_arrays(X, self.model_.n_markers)
         self.subset_ = _check_subset(self.subset, self.model_)
@@ -1217,7 +1225,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
                 np.ascontiguousarray(marker_arrays[:, self.subset_], dtype=np.float64), v.feature_kinds_,
                 v.feature_markers_, v.vertical_axis_,
             )
-        if self.max_occluded > 0:
+        if self.max_occluded > 0 and climb_orders:
             # Last, so that the draws of everything above stay what they were without it.
             self._climb_completion_orders(given[0], given[2], rng)
         self.hit_rates_ = None
