@@ -442,8 +442,8 @@ def climb_completion_order(verifier, points, offsets, order, check_order, *, max
     past its node budget, which it gives up). Measured on gait-mcgill (fold
     0's completion solver, frames of the held-out people,
     ``benchmarks/results/completion.md``): 4-occlusion frames 1,994 -> 508
-    nodes a frame (0.759 -> 0.318 ms) with the order climbed on training
-    frames with 4 occlusions, raw clouds 8,290 -> 7,092 with the order
+    nodes a frame (0.659 -> 0.328 ms) with the order climbed on training
+    frames with 4 occlusions, raw clouds 8,290 -> 6,316 with the order
     climbed on training raw clouds; the answers equal.
 
     Parameters
