@@ -1387,13 +1387,10 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         labeling accepted) and none elsewhere; with ``max_occluded > 0`` the
         occlusion-tolerant search labels what its best labelings agree on.
         """
-        n_frames = len(offsets) - 1
         if self.max_occluded > 0:
-            no_fixed = np.full((n_frames, self.subset_.size), -1, dtype=np.int64)
+            no_fixed = np.full((len(offsets) - 1, self.subset_.size), -1, dtype=np.int64)
             return self._complete_csr(points, offsets, mask, no_fixed).labels
         result = self._search_csr(points, offsets, mask)
-        if n_frames == 0:
-            return np.full((0, self.subset_.size), -1, dtype=np.int64)
         return np.where(result.answered[:, None], result.solutions[:, 0], -1)
 
     def _search_csr(self, points, offsets, mask, max_solutions=None):
