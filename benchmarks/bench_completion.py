@@ -12,7 +12,7 @@ the fallback recovers.
   says (by default from no label, its labels the answer), both kernels on
   the completion pass of its held-out people's frames (4 simulated
   occlusions, complete frames, raw clouds): ms per frame on one thread (best
-  of 3), search nodes, frames over the default budget (200,000 nodes), and
+  of 3), search nodes, frames over the labeler's budget (its ``node_budget``), and
   whether the answers agree where both finish. The fixed-order kernel runs
   each frame in the order the solver climbed for its kind
   (``sparse_order_``, ``dense_order_``), and once more in the strict
@@ -55,7 +55,7 @@ from sklearn_mocap._kernels.forward import complete_batch_forward  # noqa: E402
 from sklearn_mocap._kernels.search import SEARCH_BUDGET_EXCEEDED  # noqa: E402
 from sklearn_mocap.datasets import gait_mcgill_path  # noqa: E402
 from sklearn_mocap.frames import frames_to_csr  # noqa: E402
-from sklearn_mocap.labeler import _COMPLETION_FORWARD_BUDGET  # noqa: E402
+from sklearn_mocap.labeler import _COMPLETION_FORWARD_BUDGET, _COMPLETION_NODE_BUDGET  # noqa: E402
 from sklearn_mocap.utils import numba_threads  # noqa: E402
 
 #: The fixed-order kernel in the strict search's order, for comparison with the climbed orders.
@@ -209,7 +209,7 @@ command: `{command.strip()}` ({(time.perf_counter() - tic) / 60:.1f} min).
 
 Fold 0's default labeler (`GroupKFold(4)` by person; held-out people HC032A HC036A HC040A),
 {start}: the completion pass's search by each kernel, one thread, best of {args.repeats}.
-A node is a point given to a marker. Budget: 200,000 nodes per frame. "Fixed order": each frame in the order
+A node is a point given to a marker. Budget: {_COMPLETION_NODE_BUDGET:,} nodes per frame (the completion solver's `node_budget`). "Fixed order": each frame in the order
 the solver climbed for its kind (`sparse_order_` where it has fewer points than markers, else `dense_order_`);
 "{STRICT_ORDER}": the same kernel in the strict search's order, as before those orders; forward checking
 in `order_`, which only breaks its ties, as the solver's fallback runs it.

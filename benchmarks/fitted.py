@@ -44,8 +44,10 @@ DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn
 #: budget may end elsewhere; 13: the completion solver's search orders
 #: climbed per kind of frame, ``sparse_order_`` and ``dense_order_``; 14:
 #: the labelers cached under 13 (fitted before the climb's node caps) have
-#: another ``dense_order_`` on fold 0 than a fit now gives, same labels).
-_FORMAT_VERSION = 14
+#: another ``dense_order_`` on fold 0 than a fit now gives, same labels; 15:
+#: the completion solver's node budget 50,000, which its twin's
+#: ``completion_hit_rates_`` are measured with).
+_FORMAT_VERSION = 15
 
 
 def training_clutter(data, index):

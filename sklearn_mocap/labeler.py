@@ -67,6 +67,14 @@ _COMPLETION_SCALES = (0.95, 1.05)
 #: (``PartialSolver.placement_augmentation``): 40 mm down and up the leg. Where
 #: a clinician puts them varies more between people than nine people span.
 _COMPLETION_PLACEMENTS = (-40.0, 40.0)
+#: Its search's node budget (``PartialSolver.node_budget``), a quarter of the
+#: solver's default. The frames a search of 50,000 nodes gives up are nearly all
+#: ones a search of 200,000 gives up too (fold 0's 1,799 raw clouds: 250 and 223),
+#: and the forward fallback below finishes most of the 27 others (155 and 152
+#: given up by both searches): the same 21,750 right labels, 499 wrong ones
+#: instead of 508, 25.9 -> 20.9 s on one core. Every simulated frame of fold 0
+#: finishes within it (the same labels).
+_COMPLETION_NODE_BUDGET = 50_000
 #: Frames the fixed-order search gives up at its node budget are searched
 #: again with forward checking (``PartialSolver.forward_fallback``): 8.6 % of
 #: the present markers of gait-mcgill raw clouds were in such frames; with the
@@ -107,7 +115,7 @@ def _default_completion_solver(n_markers, n_occlusions, **params):
         max_solutions=_COMPLETION_SOLUTIONS, tie_break_margin=_COMPLETION_TIE_BREAK,
         occlusion_tie_break_margin=_COMPLETION_OCCLUSION_TIE_BREAK,
         scale_augmentation=_COMPLETION_SCALES, placement_augmentation=_COMPLETION_PLACEMENTS,
-        forward_fallback=_COMPLETION_FORWARD_FALLBACK,
+        node_budget=_COMPLETION_NODE_BUDGET, forward_fallback=_COMPLETION_FORWARD_FALLBACK,
         forward_node_budget=_COMPLETION_FORWARD_BUDGET, relaxed_margin=_COMPLETION_RELAXED_MARGIN,
         relaxed_outlier_margin=_COMPLETION_RELAXED_OUTLIER_MARGIN,
     )

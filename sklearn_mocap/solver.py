@@ -843,7 +843,12 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         ``tie_break_margin`` needs all of a frame's best labelings: it
         decides only frames with at most ``max_solutions`` of them.
     node_budget : int, default=200_000
-        Assignments tried per frame before giving the frame up.
+        Assignments tried per frame before giving the frame up. The
+        labeler's default completion solver sets 50,000: on gait-mcgill raw
+        clouds (fold 0) the frames it gives up are nearly all ones 200,000
+        nodes do not finish either, and its forward fallback finishes the
+        others (see ``_COMPLETION_NODE_BUDGET`` in
+        :mod:`sklearn_mocap.labeler`).
     forward_fallback : bool, default=False
         Search the frames that :meth:`complete` gives up at ``node_budget``
         again, with forward checking (:mod:`~sklearn_mocap._kernels.forward`:
@@ -873,8 +878,8 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         (``forward_fallback``) before giving the frame up; ``None``:
         ``node_budget``. Where it finishes it needs far fewer nodes than the
         fixed-order search; a frame it gives up keeps its fixed labels only.
-        The labeler's default completion solver sets 20,000 (its
-        ``node_budget`` 200,000): on gait-mcgill raw clouds it then finishes
+        The labeler's default completion solver sets 20,000 (measured when
+        its ``node_budget`` was 200,000; now 50,000): on gait-mcgill raw clouds it then finishes
         246 of the 312 frames it gets instead of 306: recall 87.96 ->
         87.73 %, wrong labels 0.786 -> 0.503 % (the change all in fold 0,
         whose people include the probable mislabel HC040A14), a third
