@@ -268,15 +268,15 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         the pass labels the rest of the frame around it.
         Measured on gait-mcgill, people not trained on, each fold's labeler
         on the same frames (``benchmarks/results/completion-modes.md``),
-        ``'merge'`` -> ``'alone'``: real raw clouds, wrong labels 0.519 ->
-        0.455 %, recall 97.48 -> 97.62 %; the paper's 4-occlusion frames
+        ``'merge'`` -> ``'alone'``: real raw clouds, wrong labels 0.499 ->
+        0.435 %, recall 97.48 -> 97.62 %; the paper's 4-occlusion frames
         0.047 -> 0.046 %, 96.83 -> 96.85 %; 4 occlusions and 1 to 3 ghosts
         0.56 / 1.23 / 2.09 -> 0.46 / 0.95 / 1.68 %, recall 87.4 / 85.7 /
         85.0 -> 88.0 / 86.5 / 86.5 %. The pass searches every frame from
         scratch in both modes, so the ensemble's only effect on a merged
         answer is its labels on new people, which are more often wrong than
         the pass's (and a contradiction leaves both unlabeled); ``'fixed'``
-        is worse than both (Table 3 frames 0.151 %, raw clouds 0.676 %).
+        is worse than both (Table 3 frames 0.151 %, raw clouds 0.646 %).
         So with the default the ensemble (``target_hit_rate``, ``strategy``,
         ``max_solver_size``, ``verifier``) shapes ``predict_confidence``'s
         evidence and what ``complete=False`` or the other modes answer, not

@@ -1,9 +1,41 @@
+import hashlib
 import os
+from itertools import chain
+from pathlib import Path
 
 import pytest
 from hypothesis import settings
 
+import sklearn_mocap._kernels
 from sklearn_mocap.datasets import GAIT_MCGILL_ENV, gait_mcgill_path
+
+
+def _drop_stale_kernel_caches():
+    """Delete numba's cached kernels of ``sklearn_mocap/_kernels`` once any of its sources changed.
+
+    Numba checks a cached kernel against the file that defines it only: a
+    kernel that inlines a helper of another module (the completion kernels
+    inline ``search._value``) keeps its old machine code when only the
+    helper's file changed, and the tests would run it. Kernels compile
+    lazily, at their first call, so deleting the cache here, before any
+    test runs, is enough. A cache elsewhere (``NUMBA_CACHE_DIR``) is left.
+    """
+    kernels = Path(sklearn_mocap._kernels.__file__).resolve().parent
+    cache = kernels / "__pycache__"
+    digest = hashlib.sha256(b"".join(path.read_bytes() for path in sorted(kernels.glob("*.py")))).hexdigest()
+    stamp = cache / "kernel-sources.sha256"
+    try:
+        if stamp.exists() and stamp.read_text() == digest:
+            return
+        cache.mkdir(exist_ok=True)
+        for path in chain(cache.glob("*.nbi"), cache.glob("*.nbc")):
+            path.unlink()
+        stamp.write_text(digest)
+    except OSError:  # an installed package's folder may be read-only: its cache is numba's to check
+        return
+
+
+_drop_stale_kernel_caches()
 
 # The first call of a numba kernel compiles it: no per-example deadline.
 settings.register_profile("sklearn-mocap", deadline=None, max_examples=50)
