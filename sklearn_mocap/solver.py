@@ -846,8 +846,8 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         Assignments tried per frame before giving the frame up. The
         labeler's default completion solver sets 50,000: on gait-mcgill raw
         clouds (fold 0) the frames it gives up are nearly all ones 200,000
-        nodes do not finish either, and its forward fallback finishes the
-        others (see ``_COMPLETION_NODE_BUDGET`` in
+        nodes do not finish either, and its forward fallback finishes most
+        of the others (see ``_COMPLETION_NODE_BUDGET`` in
         :mod:`sklearn_mocap.labeler`).
     forward_fallback : bool, default=False
         Search the frames that :meth:`complete` gives up at ``node_budget``
