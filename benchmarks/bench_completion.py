@@ -55,7 +55,7 @@ from sklearn_mocap._kernels.forward import complete_batch_forward  # noqa: E402
 from sklearn_mocap._kernels.search import SEARCH_BUDGET_EXCEEDED  # noqa: E402
 from sklearn_mocap.datasets import gait_mcgill_path  # noqa: E402
 from sklearn_mocap.frames import frames_to_csr  # noqa: E402
-from sklearn_mocap.labeler import _COMPLETION_FORWARD_BUDGET, _COMPLETION_NODE_BUDGET  # noqa: E402
+from sklearn_mocap.labeler import _COMPLETION_FORWARD_BUDGET  # noqa: E402
 from sklearn_mocap.utils import numba_threads  # noqa: E402
 
 #: The fixed-order kernel in the strict search's order, for comparison with the climbed orders.
@@ -109,6 +109,7 @@ def _run(kernel, args, repeats):
 
 
 def kernel_costs(n_frames, n_raw_frames, repeats):
+    """Both kernels on fold 0's held-out frames; returns the table and the node budget they ran with."""
     data, folds = gait_frozen_folds(seed=2, occlusions=(0, 4), ghosts=(0,), max_frames=None, repeats=2)
     fold = folds[0]
     labeler = fitted_labeler(data.marker_arrays[fold.train_index], np.asarray(data.groups)[fold.train_index],
@@ -139,7 +140,7 @@ def kernel_costs(n_frames, n_raw_frames, repeats):
         for row in rows[-len(outs):]:
             row["same answers where all finish"] = "yes" if same else "NO"
         print(rows[-len(outs):], flush=True)
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows), int(labeler.completion_.node_budget)
 
 
 def small_training_sets(root):
@@ -193,7 +194,7 @@ def main(argv=None):
     if root is None:
         raise SystemExit("bench_completion needs the gait-mcgill captures (set SKLEARN_MOCAP_GAIT_MCGILL).")
     started, load_before, tic = datetime.now(), load_average(), time.perf_counter()
-    kernels = kernel_costs(args.frames, args.raw_frames, args.repeats)
+    kernels, budget = kernel_costs(args.frames, args.raw_frames, args.repeats)
     small = small_training_sets(Path(root))
     args.output.mkdir(parents=True, exist_ok=True)
     pd.concat([kernels.assign(part="kernels"), small.assign(part="small training sets")]).to_csv(
@@ -209,7 +210,7 @@ command: `{command.strip()}` ({(time.perf_counter() - tic) / 60:.1f} min).
 
 Fold 0's default labeler (`GroupKFold(4)` by person; held-out people HC032A HC036A HC040A),
 {start}: the completion pass's search by each kernel, one thread, best of {args.repeats}.
-A node is a point given to a marker. Budget: {_COMPLETION_NODE_BUDGET:,} nodes per frame (the completion solver's `node_budget`). "Fixed order": each frame in the order
+A node is a point given to a marker. Budget: {budget:,} nodes per frame (the completion solver's `node_budget`). "Fixed order": each frame in the order
 the solver climbed for its kind (`sparse_order_` where it has fewer points than markers, else `dense_order_`);
 "{STRICT_ORDER}": the same kernel in the strict search's order, as before those orders; forward checking
 in `order_`, which only breaks its ties, as the solver's fallback runs it.
