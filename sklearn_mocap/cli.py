@@ -4,7 +4,10 @@
   on labeled C3D, TRC or CSV/TSV trials and save it with joblib;
 * ``label model.joblib IN.c3d -o OUT.c3d``: label the raw cloud of every frame
   of a capture (its labels, if any, are discarded) and write C3D, TRC or CSV
-  by the output's extension;
+  by the output's extension; a C3D from a C3D is the input file with only the
+  labels changed (:func:`~sklearn_mocap.io.write_labeled_c3d`: analogs, events,
+  model outputs and the lab's names kept; ``--rename-unlabeled``), and all three
+  number frames as the input does;
 * ``evaluate model.joblib TRIALS...``: the per-marker FA / FO / recall table
   on labeled trials, on their raw clouds or with simulated occlusions and ghosts;
 * ``demo``: the README's main job, on built-in synthetic people (no files needed).
@@ -202,7 +205,7 @@ def _train(args) -> int:
 
 def _label(args) -> int:
     from .frames import frames_to_markers
-    from .io import write_c3d, write_table, write_trc
+    from .io import write_c3d, write_labeled_c3d, write_table, write_trc
 
     labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode, args.relaxed_search)
     model = labeler.model_
@@ -216,13 +219,16 @@ def _label(args) -> int:
     seconds = time.perf_counter() - tic
     rate = capture.rate if capture is not None else None
     first = capture.first_frame if capture is not None else None
-    if suffix == ".c3d":
+    if suffix == ".c3d" and Path(args.input).suffix.lower() == ".c3d":
+        # The input file back with only the labels changed: analogs, events, model outputs kept.
+        write_labeled_c3d(out, capture, labels, rename_unlabeled=args.rename_unlabeled)
+    elif suffix == ".c3d":
         write_c3d(out, frames, labels, markers=model, rate=rate, first_frame=first)
     elif suffix == ".trc":
         arrays, _ = frames_to_markers(frames, labels, model.n_markers)
         write_trc(out, arrays, markers=model, rate=rate, first_frame=first)
     else:
-        write_table(out, frames, labels, markers=model)
+        write_table(out, frames, labels, markers=model, first_frame=first)
     counts = np.bincount(np.concatenate(labels)[np.concatenate(labels) >= 0], minlength=model.n_markers) if labels else np.zeros(model.n_markers)
     n = max(len(frames), 1)
     print(f"Labeled {len(frames)} frames ({sum(len(f) for f in frames)} points) of {args.input} "
@@ -366,6 +372,9 @@ def build_parser() -> argparse.ArgumentParser:
     label.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
     label.add_argument("--completion-mode", choices=_COMPLETION_MODES, help=_COMPLETION_MODE_HELP)
     label.add_argument("--relaxed-search", action=argparse.BooleanOptionalAction, help=_RELAXED_SEARCH_HELP)
+    label.add_argument("--rename-unlabeled", action="store_true",
+                       help="C3D from a C3D: name the points that no model marker labels *N, not by the "
+                            "lab's names of markers outside the model (LFHD, C7)")
     label.set_defaults(run=_label)
 
     evaluate = sub.add_parser("evaluate", help="per-marker FA / FO / recall on labeled trials")

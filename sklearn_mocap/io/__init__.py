@@ -7,7 +7,7 @@ other markers, unlabeled trajectories) and no model output, as described in
 in the target folder and rename it into place.
 """
 
-from ._c3d import C3DReadError, read_c3d, write_c3d
+from ._c3d import C3DReadError, read_c3d, write_c3d, write_labeled_c3d
 from ._capture import Capture
 from ._table import from_table, read_table, to_table, write_table
 from ._trc import TRCReadError, read_trc, write_trc
@@ -22,6 +22,7 @@ __all__ = [
     "read_trc",
     "to_table",
     "write_c3d",
+    "write_labeled_c3d",
     "write_table",
     "write_trc",
 ]

@@ -59,6 +59,7 @@ axis is up (z for Vicon gait labs).
 
 from __future__ import annotations
 
+import itertools
 import os
 import re
 import struct
@@ -66,12 +67,13 @@ from pathlib import Path
 
 import ezc3d
 import numpy as np
+from ezc3d import ezc3d as _swig
 
 from ..frames import check_frames, check_labels, check_marker_arrays
 from ..markers import get_marker_model
 from ._capture import Capture, _atomic_target, _check_on_missing, _clouds, _units_scale
 
-__all__ = ["C3DReadError", "read_c3d", "write_c3d"]
+__all__ = ["C3DReadError", "read_c3d", "write_c3d", "write_labeled_c3d"]
 
 _OUTPUT_GROUPS = (
     "ANGLES",
@@ -362,6 +364,16 @@ def read_c3d(
     >>> cap.marker_arrays.shape, [f.shape[0] for f in cap.frames]
     ((2, 2, 3), [2, 1])
     """
+    return _read_c3d(path, markers, vertical_axis, on_missing, subject, model_outputs)[0]
+
+
+def _read_c3d(path, markers, vertical_axis, on_missing, subject, model_outputs):
+    """:func:`read_c3d`'s work: ``(capture, c3d, physical, marker_of)``.
+
+    ``c3d`` is the ezc3d object read, ``physical`` the file index of every
+    trajectory of ``capture.trajectory_names``, ``marker_of`` the model
+    marker index of each of them (``-1`` for none).
+    """
     path = Path(os.fspath(path))
     if not path.is_file():
         raise FileNotFoundError(f"No such C3D file: {path}")
@@ -483,7 +495,7 @@ def read_c3d(
     sub_label = traj_label[physical]
     frames, labels, point_traj = _clouds(sub_coords, sub_present, sub_label)
 
-    return Capture(
+    capture = Capture(
         marker_arrays=marker_arrays,
         model=model,
         frames=frames,
@@ -498,6 +510,7 @@ def read_c3d(
         units_scale=units_scale,
         model_outputs={file_labels[i]: r for i, r in sorted(excluded.items())},
     )
+    return capture, c3d, physical, sub_label
 
 
 # ---------------------------------------------------------------------------
@@ -655,3 +668,280 @@ def write_c3d(
     target = Path(os.fspath(path))
     with _atomic_target(target, suffix=".c3d") as tmp:
         c3d.write(str(tmp))
+
+
+# ---------------------------------------------------------------------------
+# writing the input file back with new labels
+
+#: POINT parameters a labeled copy writes anew (with ``LABELS2``…, ``DESCRIPTIONS2``…).
+_RELABELED = re.compile(r"^(USED|FRAMES|LABELS\d*|DESCRIPTIONS\d*)$")
+_NAMES_PER_PARAMETER = 255  # C3D's limit; more names go to LABELS2, LABELS3…
+
+
+def _output_trajectories(file_labels, physical, marker_of, needs_slot, model, rename_unlabeled):
+    """Names of the output trajectories and where each input point goes.
+
+    Returns ``names`` (output order: the input's trajectories in place, then
+    the model markers the input lacks, then new unlabeled trajectories),
+    ``kept`` (whether a slot keeps its input trajectory's description),
+    ``marker_slot`` (slot of every model marker) and ``unlabeled_slot`` (slot
+    of the unlabeled points of every physical trajectory).
+    """
+    names = list(file_labels)
+    kept = [True] * len(names)
+    stripped = [_split_prefix(s) for s in file_labels]
+    numbers = [int(n[1:]) for _, n in stripped if _UNLABELED.match(n)]
+    new_number = itertools.count(max(numbers, default=-1) + 1)
+    # New model-marker trajectories get the subject prefix the lab's named ones share.
+    prefixes = {stripped[t][0] for t in physical if not _UNLABELED.match(stripped[t][1])}
+    prefix = f"{next(iter(prefixes))}:" if len(prefixes) == 1 and "" not in prefixes else ""
+
+    def new_slot(name):
+        names.append(name)
+        kept.append(False)
+        return len(names) - 1
+
+    marker_slot = np.empty(model.n_markers, dtype=np.int64)
+    for j, name in enumerate(model.names):
+        hit = np.flatnonzero(marker_of == j)
+        marker_slot[j] = physical[hit[0]] if hit.size else new_slot(prefix + name)
+    unlabeled_slot = np.full(len(physical), -1, dtype=np.int64)
+    for k, t in enumerate(physical):
+        if marker_of[k] >= 0:
+            # The input named it after a model marker: what the labeler leaves
+            # unlabeled of it must leave that name too.
+            if needs_slot[k]:
+                unlabeled_slot[k] = new_slot(f"*{next(new_number)}")
+        else:
+            unlabeled_slot[k] = t
+            if rename_unlabeled and not _UNLABELED.match(stripped[t][1]):
+                names[t] = f"*{next(new_number)}"
+                kept[t] = False
+    return names, kept, marker_slot, unlabeled_slot
+
+
+def _relabeled_data(c3d, capture, physical, marker_of, labels, model, rename_unlabeled):
+    """The output's trajectory names, descriptions, points, residuals and camera masks."""
+    file_labels = _point_labels(c3d["parameters"])[: c3d["data"]["points"].shape[1]]
+    sizes = [len(f) for f in capture.frames]
+    frame = np.repeat(np.arange(len(sizes)), sizes)
+    source = np.concatenate(capture.point_trajectory) if sizes else np.empty(0, dtype=np.int64)
+    label = np.concatenate(labels) if sizes else np.empty(0, dtype=np.int64)
+    needs_slot = np.zeros(len(physical), dtype=bool)
+    needs_slot[source[(label < 0) & (marker_of[source] >= 0)]] = True
+    names, kept, marker_slot, unlabeled_slot = _output_trajectories(
+        file_labels, physical, marker_of, needs_slot, model, rename_unlabeled
+    )
+    target = np.where(label >= 0, marker_slot[np.maximum(label, 0)], unlabeled_slot[source])
+    source = physical[source]
+
+    points = c3d["data"]["points"]
+    residuals = c3d["data"]["meta_points"]["residuals"]
+    masks = c3d["data"]["meta_points"]["camera_masks"]
+    n_in, n_out = points.shape[1], len(names)
+    grow = ((0, 0), (0, n_out - n_in), (0, 0))
+    out_points = np.pad(points, grow)
+    out_residuals = np.pad(residuals, grow)
+    out_masks = np.pad(masks, grow)
+    # Every marker trajectory starts empty, written missing as the input writes
+    # it: NaN with residual -1 (a negative residual), else (0, 0, 0).
+    cleared = np.concatenate([physical, np.arange(n_in, n_out)]).astype(np.int64)
+    negative = (residuals[0, physical] < 0).any() if physical.size else True
+    out_points[:3, cleared] = np.nan if negative else 0.0
+    out_points[3, cleared] = 1.0
+    out_residuals[0, cleared] = -1.0 if negative else 0.0
+    out_masks[:, cleared] = False
+    out_points[:, target, frame] = points[:, source, frame]
+    out_residuals[:, target, frame] = residuals[:, source, frame]
+    out_masks[:, target, frame] = masks[:, source, frame]
+
+    descriptions = _point_parameter_list(c3d["parameters"], "DESCRIPTIONS")
+    descriptions = [
+        descriptions[i] if i < n_in and kept[i] and i < len(descriptions) else "" for i in range(n_out)
+    ]
+    return names, descriptions, out_points, out_residuals, out_masks
+
+
+def _point_parameter_list(params, name):
+    """``POINT:<name>`` followed by ``<name>2``, ``<name>3``… as one list of str."""
+    values, k = [], 1
+    while (key := name if k == 1 else f"{name}{k}") in params["POINT"]:
+        values += [str(v) for v in params["POINT"][key]["value"]]
+        k += 1
+    return values
+
+
+def _strings_parameter(name, values):
+    parameter = _swig.Parameter(name)
+    parameter.set(_swig.VecString(list(values)))
+    return parameter
+
+
+def _write_like(c3d, path, names, descriptions, points, residuals, masks):
+    """Write ``c3d``'s every parameter, analog channel and header field with new point data.
+
+    Parameters are copied as ezc3d read them (type, value, description,
+    lock), except the POINT parameters that name the points
+    (:data:`_RELABELED`), which are written from ``names`` and ``descriptions``.
+    ezc3d records its own version in a group ``EZC3D`` and lays the file out
+    anew (``POINT:DATA_START``).
+    """
+    read = c3d.c3d_swig.parameters()
+    new = _swig.c3d()
+    new.header().firstFrame(c3d["header"]["points"]["first_frame"])
+    new.point(_swig.VecString(names))
+    for name in _point_parameter_list({"POINT": c3d["parameters"]["ANALOG"]}, "LABELS"):
+        new.analog(name)
+    for gi in range(read.nbGroups()):
+        group = read.group(gi)
+        for pj in range(group.nbParameters()):
+            parameter = group.parameter(pj)
+            if not (group.name() == "POINT" and _RELABELED.match(parameter.name())):
+                new.parameter(group.name(), parameter)
+        new.setGroupMetadata(group.name(), group.description(), group.isLocked())
+    point, read_point = new.parameters().group("POINT"), read.group("POINT")
+    if read_point.isParameter("DESCRIPTIONS"):
+        for k in range(0, max(len(descriptions), 1), _NAMES_PER_PARAMETER):
+            key = "DESCRIPTIONS" if k == 0 else f"DESCRIPTIONS{k // _NAMES_PER_PARAMETER + 1}"
+            new.parameter("POINT", _strings_parameter(key, descriptions[k : k + _NAMES_PER_PARAMETER]))
+    for pj in range(point.nbParameters()):
+        parameter = point.parameter(pj)
+        if read_point.isParameter(parameter.name()):
+            was = read_point.parameter(parameter.name())
+            parameter.description(was.description())
+            parameter.lock() if was.isLocked() else parameter.unlock()
+    for extra in ("UNITS2", "UNITS3"):  # ezc3d adds these beyond 255 points
+        if point.isParameter(extra) and not read_point.isParameter(extra):
+            point.remove(extra)
+    new.import_numpy_data(points, residuals, masks, c3d["data"]["analogs"], c3d["data"]["rotations"])
+    new.write(str(path), _swig.WriteOptions())
+
+
+def _check_written_c3d(path, n_points, n_frames, n_analog_samples):
+    """Read a written C3D file back and check its point, frame and analog counts.
+
+    Raises ``OSError`` naming the file when they differ from what was written.
+    """
+    back = ezc3d.c3d(str(path))
+    got = (back["data"]["points"].shape[1], back["data"]["points"].shape[2], back["data"]["analogs"].shape[2])
+    if got != (n_points, n_frames, n_analog_samples):
+        raise OSError(
+            f"{path}: the written C3D file reads back with {got[0]} points, {got[1]} frames and "
+            f"{got[2]} analog samples instead of {n_points}, {n_frames} and {n_analog_samples}."
+        )
+
+
+def write_labeled_c3d(
+    path,
+    source,
+    labels,
+    *,
+    markers=None,
+    rename_unlabeled=False,
+    subject=None,
+    model_outputs=(),
+):
+    """Write a C3D file back with new labels: only what labeling changes differs.
+
+    ``source`` is read as :func:`read_c3d` reads it and ``labels`` label its
+    raw clouds (``Capture.frames``), as a labeler's ``predict`` returns them.
+    The output is the input file with its marker trajectories relabeled:
+
+    * a point labeled as a model marker moves, in its frame, into the
+      trajectory of that marker (the input's trajectory of that name, or a new
+      one after the input's trajectories, with the lab's subject prefix);
+    * a point left unlabeled stays in its input trajectory when that one is
+      not named after a model marker: under the lab's own name (``LFHD``,
+      ``C7``) or its unlabeled name (``*12``). A point of a trajectory named
+      after a model marker (the input's ``LASI``) that the labeler leaves
+      unlabeled goes to a new unlabeled trajectory ``*N``, one per input
+      trajectory, so its frames stay together;
+    * every other point (model outputs: Plug-in Gait bones, joint centres,
+      angles, forces… and copies, see :func:`read_c3d`), every group and
+      parameter, every analog channel (force plates, EMG, at their rate) and
+      event is written as it was.
+
+    Every input point comes back exactly once, with its residual and camera
+    mask. A marker trajectory's missing samples are written as the input
+    writes them (NaN with residual -1, or ``(0, 0, 0)``). The POINT
+    parameters that name points (``LABELS``, ``LABELS2``…, ``DESCRIPTIONS``…,
+    ``USED``, ``FRAMES``) are written anew; the descriptions of the input's
+    trajectories that keep their name are kept. The file is written to a
+    temporary file beside ``path``, read back and checked, then moved into
+    place.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.c3d`` file to write; overwritten if it exists, but never the
+        input file itself.
+    source : str, path-like or Capture
+        The input C3D file, or the :class:`Capture` :func:`read_c3d` read from
+        it (its clouds must be those the file gives now).
+    labels : list of array-like of shape (n_points,)
+        Marker index (or name) of every point of every raw cloud, ``-1`` for
+        a point labeled no model marker.
+    markers : str, sequence of str or MarkerModel, optional
+        The marker model the labels refer to; defaults to the capture's model,
+        else ``'helen-hayes'``.
+    rename_unlabeled : bool, default=False
+        Rename the lab's named trajectories that the model does not hold
+        (``LFHD``, foot-model markers) to unlabeled names ``*N``: the output
+        then names the model markers only, as a labeler sees the file. By
+        default they keep the lab's names.
+    subject, model_outputs
+        As for :func:`read_c3d`, to read ``source`` as it was read for
+        labeling.
+
+    Raises
+    ------
+    ValueError
+        If ``labels`` do not fit the file's raw clouds, a ``Capture`` is not
+        the file's current content, or ``path`` is the input file.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from sklearn_mocap.io import read_c3d, write_c3d, write_labeled_c3d
+    >>> folder = tempfile.mkdtemp()
+    >>> frames = [np.array([[0.0, 5, 0], [10.0, 0, 0], [50.0, 50, 50]])]
+    >>> write_c3d(os.path.join(folder, "in.c3d"), frames, [[-1, 0, -1]], markers=["LASI", "RASI"])
+    >>> cap = read_c3d(os.path.join(folder, "in.c3d"), markers=["LASI", "RASI"])
+    >>> cap.trajectory_names, [lab.tolist() for lab in cap.labels]
+    (('LASI', 'RASI', '*0', '*1'), [[0, -1, -1]])
+    >>> out = os.path.join(folder, "out.c3d")
+    >>> write_labeled_c3d(out, cap, [[-1, 1, -1]])  # LASI's point is no marker, *0's is RASI
+    >>> back = read_c3d(out, markers=["LASI", "RASI"])
+    >>> back.trajectory_names, back.point_names(0), back.frames[0].tolist()
+    (('LASI', 'RASI', '*0', '*1', '*2'), ['RASI', '*1', '*2'], [[0.0, 5.0, 0.0], [50.0, 50.0, 50.0], [10.0, 0.0, 0.0]])
+    """
+    if isinstance(source, Capture):
+        model = source.model if markers is None else get_marker_model(markers)
+        if model.names != source.model.names:
+            raise ValueError(
+                f"markers={list(model.names)} differ from the capture's model {list(source.model.names)}."
+            )
+        given, source_path = source, source.source
+    else:
+        model = get_marker_model("helen-hayes" if markers is None else markers)
+        given, source_path = None, source
+    capture, c3d, physical, marker_of = _read_c3d(source_path, model, None, "ignore", subject, model_outputs)
+    if given is not None and (
+        given.trajectory_names != capture.trajectory_names
+        or [len(t) for t in given.point_trajectory] != [len(t) for t in capture.point_trajectory]
+    ):
+        raise ValueError(
+            f"{source_path}: the capture's raw clouds are not those the file gives now (read with "
+            "other subject= or model_outputs=, or the file changed); pass them here as when reading."
+        )
+    labels = check_labels(labels, capture.frames, model.n_markers, marker_names=model.names)
+    target = Path(os.fspath(path))
+    if target.exists() and os.path.samefile(target, source_path):
+        raise ValueError(f"{target}: is the input file; write the labeled copy to another file.")
+    names, descriptions, points, residuals, masks = _relabeled_data(
+        c3d, capture, physical, marker_of, labels, model, rename_unlabeled
+    )
+    with _atomic_target(target, suffix=".c3d") as tmp:
+        _write_like(c3d, tmp, names, descriptions, points, residuals, masks)
+        _check_written_c3d(tmp, len(names), points.shape[2], c3d["data"]["analogs"].shape[2])

@@ -3,7 +3,11 @@
 Columns:
 
 ``frame`` (int64)
-    Index of the frame, from 0.
+    Number of the frame: ``first_frame`` plus its index. A table of a
+    :class:`Capture` numbers frames as its file does (``Capture.first_frame``,
+    the C3D's first frame, 1-based, or the TRC's first ``Frame#``), so the
+    frame numbers of a CSV agree with those of the C3D and TRC files of the
+    same capture; a table of plain frames numbers them from 0.
 ``point`` (int64)
     Position of the point inside its frame, from 0; keeps the cloud order.
 ``x``, ``y``, ``z`` (float64)
@@ -19,7 +23,10 @@ Columns:
 An empty frame has no row. To bring back trailing empty frames,
 :func:`to_table` records the number of frames in ``DataFrame.attrs['n_frames']``
 and :func:`from_table` / :func:`read_table` take ``n_frames=``; without either,
-the frames run up to the largest ``frame`` value.
+the frames run up to the largest ``frame`` value. The first frame number is in
+``DataFrame.attrs['first_frame']``; a file does not keep it, so
+:func:`read_table` takes ``first_frame=`` (default 0: a table of a capture
+whose first frame is 128 then reads back with 128 empty frames before it).
 """
 
 from __future__ import annotations
@@ -40,7 +47,7 @@ _COLUMNS = ["frame", "point", "x", "y", "z", "label", "label_index"]
 _SEPARATORS = {".csv": ",", ".tsv": "\t"}
 
 
-def to_table(frames, labels=None, markers="helen-hayes") -> pd.DataFrame:
+def to_table(frames, labels=None, markers="helen-hayes", first_frame=None) -> pd.DataFrame:
     """Frames and labels as a long DataFrame, one row per point.
 
     Parameters
@@ -52,12 +59,16 @@ def to_table(frames, labels=None, markers="helen-hayes") -> pd.DataFrame:
         ``frames`` is a Capture.
     markers : str, sequence of str or MarkerModel, default='helen-hayes'
         The marker model the labels refer to (ignored for a Capture).
+    first_frame : int, optional
+        Number of the first frame in column ``frame``. Defaults to the
+        capture's ``first_frame`` (the numbering of its file), else 0.
 
     Returns
     -------
     table : DataFrame
         Columns ``frame, point, x, y, z, label, label_index``;
-        ``table.attrs['n_frames']`` holds the number of frames.
+        ``table.attrs['n_frames']`` holds the number of frames,
+        ``table.attrs['first_frame']`` the first frame number.
 
     Examples
     --------
@@ -69,14 +80,18 @@ def to_table(frames, labels=None, markers="helen-hayes") -> pd.DataFrame:
     {'frame': [0, 0], 'point': [0, 1], 'label': ['RASI', ''], 'label_index': [1, -1]}
     >>> table.attrs["n_frames"]
     2
+    >>> to_table(frames, [[1, -1], []], markers=["LASI", "RASI"], first_frame=128)["frame"].tolist()
+    [128, 128]
     """
     if isinstance(frames, Capture):
         if labels is not None:
             raise ValueError("Pass a Capture alone: it brings its own labels.")
         model = frames.model
+        first_frame = frames.first_frame if first_frame is None else first_frame
         frames, labels = frames.frames, frames.labels
     else:
         model = get_marker_model(markers)
+    first_frame = _check_first_frame(0 if first_frame is None else first_frame)
     frames, mask = check_frames(frames, return_mask=True)
     labels = check_labels(labels, frames, model.n_markers, marker_names=model.names, mask=mask)
     sizes = np.array([len(f) for f in frames], dtype=np.int64)
@@ -85,7 +100,7 @@ def to_table(frames, labels=None, markers="helen-hayes") -> pd.DataFrame:
     names = np.array(list(model.names) + [""], dtype=object)
     table = pd.DataFrame(
         {
-            "frame": np.repeat(np.arange(len(frames), dtype=np.int64), sizes),
+            "frame": np.repeat(np.arange(len(frames), dtype=np.int64) + first_frame, sizes),
             "point": np.concatenate([np.arange(s, dtype=np.int64) for s in sizes])
             if len(sizes)
             else np.empty(0, dtype=np.int64),
@@ -98,10 +113,17 @@ def to_table(frames, labels=None, markers="helen-hayes") -> pd.DataFrame:
         }
     )
     table.attrs["n_frames"] = len(frames)
+    table.attrs["first_frame"] = first_frame
     return table
 
 
-def from_table(table, markers="helen-hayes", n_frames=None):
+def _check_first_frame(first_frame) -> int:
+    if isinstance(first_frame, bool) or not isinstance(first_frame, (int, np.integer)) or first_frame < 0:
+        raise ValueError(f"first_frame must be a whole number >= 0; got {first_frame!r}.")
+    return int(first_frame)
+
+
+def from_table(table, markers="helen-hayes", n_frames=None, first_frame=None):
     """Frames and labels back from a long table (inverse of :func:`to_table`).
 
     Parameters
@@ -112,8 +134,12 @@ def from_table(table, markers="helen-hayes", n_frames=None):
     markers : str, sequence of str or MarkerModel, default='helen-hayes'
         The marker model the labels refer to.
     n_frames : int, optional
-        Number of frames; defaults to ``table.attrs['n_frames']``, else one
-        more than the largest ``frame``.
+        Number of frames; defaults to ``table.attrs['n_frames']``, else up to
+        the largest ``frame``.
+    first_frame : int, optional
+        Number of the first frame (the row of frame ``first_frame`` goes to
+        the first frame returned); defaults to ``table.attrs['first_frame']``,
+        else 0.
 
     Returns
     -------
@@ -147,12 +173,20 @@ def from_table(table, markers="helen-hayes", n_frames=None):
             frame = frame.astype(np.int64)
         else:
             raise ValueError("Column 'frame' must hold whole numbers >= 0.")
-    frame = frame.astype(np.int64)
+    if first_frame is None:
+        first_frame = table.attrs.get("first_frame", 0)
+    first_frame = _check_first_frame(first_frame)
+    if frame.size and frame.min() < first_frame:
+        raise ValueError(f"The table has frame {int(frame.min())}, before first_frame={first_frame}.")
+    frame = frame.astype(np.int64) - first_frame
     if n_frames is None:
         n_frames = table.attrs.get("n_frames", int(frame.max()) + 1 if frame.size else 0)
     n_frames = int(n_frames)
     if frame.size and frame.max() >= n_frames:
-        raise ValueError(f"The table has frame {int(frame.max())} but n_frames={n_frames}.")
+        raise ValueError(
+            f"The table has frame {int(frame.max()) + first_frame} but n_frames={n_frames} "
+            f"from first_frame={first_frame}."
+        )
 
     n = model.n_markers
     if "label_index" in table.columns:
@@ -207,7 +241,7 @@ def _separator(path: Path) -> str:
     return _SEPARATORS[suffixes[-1]]
 
 
-def write_table(path, frames, labels=None, markers="helen-hayes"):
+def write_table(path, frames, labels=None, markers="helen-hayes", first_frame=None):
     """Write frames and labels as a long table, CSV or TSV by the file's extension.
 
     Floats are written in their shortest exact form, so :func:`read_table`
@@ -217,7 +251,7 @@ def write_table(path, frames, labels=None, markers="helen-hayes"):
     ----------
     path : str or path-like
         ``.csv`` or ``.tsv`` (``.gz`` and other pandas compressions allowed).
-    frames, labels, markers
+    frames, labels, markers, first_frame
         As for :func:`to_table`; ``frames`` may be a DataFrame from it.
 
     Examples
@@ -233,13 +267,13 @@ def write_table(path, frames, labels=None, markers="helen-hayes"):
     """
     path = Path(os.fspath(path))
     sep = _separator(path)
-    table = frames if isinstance(frames, pd.DataFrame) else to_table(frames, labels, markers)
+    table = frames if isinstance(frames, pd.DataFrame) else to_table(frames, labels, markers, first_frame)
     suffix = "".join(path.suffixes[-2:]) if len(path.suffixes) > 1 else path.suffix
     with _atomic_target(path, suffix=suffix) as tmp:
         table.to_csv(tmp, sep=sep, index=False)
 
 
-def read_table(path, markers="helen-hayes", n_frames=None, *, return_table=False):
+def read_table(path, markers="helen-hayes", n_frames=None, *, first_frame=0, return_table=False):
     """Read a long table written by :func:`write_table` back into frames and labels.
 
     Parameters
@@ -250,6 +284,9 @@ def read_table(path, markers="helen-hayes", n_frames=None, *, return_table=False
     n_frames : int, optional
         Number of frames, to bring back trailing empty frames (a table has no
         row for an empty frame).
+    first_frame : int, default=0
+        Number of the first frame (a file does not record it): the
+        ``first_frame`` the table was written with, e.g. the capture's.
     return_table : bool, default=False
         Return the DataFrame instead of ``(frames, labels)``.
 
@@ -268,4 +305,4 @@ def read_table(path, markers="helen-hayes", n_frames=None, *, return_table=False
     )
     if return_table:
         return table
-    return from_table(table, markers, n_frames)
+    return from_table(table, markers, n_frames, first_frame)
