@@ -55,6 +55,10 @@ applies ``POINT:SCALE`` to integer-stored files, so it is not applied again.
 
 The file is never rotated: the lab's frame is kept and the model records which
 axis is up (z for Vicon gait labs).
+
+:func:`write_labeled_c3d` writes a file read this way back with new labels
+and everything else as it was; :func:`write_c3d` writes a new file from
+frames and labels alone.
 """
 
 from __future__ import annotations
@@ -204,15 +208,18 @@ def _expected_frames(params, raw) -> int | None:
     return None
 
 
-def _point_labels(params) -> list:
-    """``POINT:LABELS`` followed by ``LABELS2``, ``LABELS3``… (255 names each at most)."""
-    point = params["POINT"]
-    labels = list(point["LABELS"]["value"]) if "LABELS" in point else []
-    k = 2
-    while f"LABELS{k}" in point:
-        labels += list(point[f"LABELS{k}"]["value"])
+def _parameter_list(group, name) -> list:
+    """Parameter ``name`` of a group followed by ``<name>2``, ``<name>3``… (255 values each at most)."""
+    values, k = [], 1
+    while (key := name if k == 1 else f"{name}{k}") in group:
+        values += [str(v) for v in group[key]["value"]]
         k += 1
-    return [str(s).strip() for s in labels]
+    return values
+
+
+def _point_labels(params) -> list:
+    """``POINT:LABELS`` followed by ``LABELS2``, ``LABELS3``…, stripped."""
+    return [s.strip() for s in _parameter_list(params["POINT"], "LABELS")]
 
 
 def _split_prefix(label: str) -> tuple[str, str]:
@@ -574,7 +581,9 @@ def write_c3d(
     optional extra unlabeled points) or a :class:`Capture`. Points labeled
     ``-1`` are packed, frame by frame, into trajectories named ``*0``, ``*1``,
     … (the first free slots), so no point is lost; which unlabeled point
-    belongs to which trajectory over time is not kept.
+    belongs to which trajectory over time is not kept. To label a C3D file
+    and keep everything else it holds (analog channels, events, model
+    outputs, the lab's names), use :func:`write_labeled_c3d`.
 
     Coordinates are stored as 32-bit floats (C3D's float format), so a value
     comes back with a relative error below 6e-8 (about 1e-4 mm at 2 m); data
@@ -755,20 +764,11 @@ def _relabeled_data(c3d, capture, physical, marker_of, labels, model, rename_unl
     out_residuals[:, target, frame] = residuals[:, source, frame]
     out_masks[:, target, frame] = masks[:, source, frame]
 
-    descriptions = _point_parameter_list(c3d["parameters"], "DESCRIPTIONS")
+    descriptions = _parameter_list(c3d["parameters"]["POINT"], "DESCRIPTIONS")
     descriptions = [
         descriptions[i] if i < n_in and kept[i] and i < len(descriptions) else "" for i in range(n_out)
     ]
     return names, descriptions, out_points, out_residuals, out_masks
-
-
-def _point_parameter_list(params, name):
-    """``POINT:<name>`` followed by ``<name>2``, ``<name>3``… as one list of str."""
-    values, k = [], 1
-    while (key := name if k == 1 else f"{name}{k}") in params["POINT"]:
-        values += [str(v) for v in params["POINT"][key]["value"]]
-        k += 1
-    return values
 
 
 def _strings_parameter(name, values):
@@ -790,7 +790,7 @@ def _write_like(c3d, path, names, descriptions, points, residuals, masks):
     new = _swig.c3d()
     new.header().firstFrame(c3d["header"]["points"]["first_frame"])
     new.point(_swig.VecString(names))
-    for name in _point_parameter_list({"POINT": c3d["parameters"]["ANALOG"]}, "LABELS"):
+    for name in _parameter_list(c3d["parameters"]["ANALOG"], "LABELS"):
         new.analog(name)
     for gi in range(read.nbGroups()):
         group = read.group(gi)

@@ -12,7 +12,9 @@ and Z columns)::
     1  0.0  x  y  z  ...
 
 A missing marker has empty fields. A TRC file holds named marker trajectories
-only: unlabeled points have no place in it.
+only: unlabeled points have no place in it. ``Frame#`` numbers the frames as
+the capture does (``Capture.first_frame`` and on: a C3D's first frame number),
+the numbers the C3D and CSV outputs of the same capture carry.
 """
 
 from __future__ import annotations
