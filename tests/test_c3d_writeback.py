@@ -213,6 +213,29 @@ def test_moved_labels_move_every_point_once_and_keep_the_rest(trial, tmp_path):
 
 
 @pytest.mark.real_data
+def test_a_model_marker_the_input_lacks_gets_a_trajectory(gait_gea, tmp_path):
+    from sklearn_mocap.markers import get_marker_model
+
+    trial = sorted((Path(gait_gea) / "NP1001").glob("walkNorm_*.c3d"))[0]
+    names = list(get_marker_model("helen-hayes").names) + ["XTRA"]
+    capture = read_c3d(trial, markers=names, on_missing="ignore")
+    assert capture.missing_markers == ("XTRA",)
+    labels = []
+    for lab in capture.labels:  # the first point no marker of every frame is XTRA now
+        lab = lab.copy()
+        lab[np.flatnonzero(lab < 0)[0]] = len(names) - 1
+        labels.append(lab)
+    write_labeled_c3d(tmp_path / "out.c3d", capture, labels)
+    back = read_c3d(tmp_path / "out.c3d", markers=names)
+    assert back.trajectory_names[-1] == "XTRA" and not back.missing_markers
+    assert [len(f) for f in back.frames] == [len(f) for f in capture.frames]
+    for f in (0, capture.n_frames // 2, capture.n_frames - 1):
+        xtra = capture.frames[f][labels[f] == len(names) - 1]
+        np.testing.assert_array_equal(back.marker_arrays[f, -1], xtra[0])
+    assert_kept_but_points(ezc3d.c3d(str(trial)), ezc3d.c3d(str(tmp_path / "out.c3d")))
+
+
+@pytest.mark.real_data
 def test_write_back_refuses_what_would_lose_data(gait_mcgill, tmp_path):
     source = sorted((Path(gait_mcgill) / "HC033A" / "Straight").glob("*.c3d"))[0]
     copy = tmp_path / "trial.c3d"

@@ -115,7 +115,8 @@ def test_label_writes_a_file_that_reads_back(trained, tmp_path, capsys, suffix):
         back = read_trc(out)
         assert back.n_frames == capture.n_frames
     else:
-        frames, labels = read_table(out)
+        # The table numbers frames as the capture does; a file does not keep the first number.
+        frames, labels = read_table(out, first_frame=capture.first_frame)
         assert [len(f) for f in frames] == [len(f) for f in capture.frames]
 
 

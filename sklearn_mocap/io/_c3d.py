@@ -804,15 +804,20 @@ def _write_like(c3d, path, names, descriptions, points, residuals, masks):
         for k in range(0, max(len(descriptions), 1), _NAMES_PER_PARAMETER):
             key = "DESCRIPTIONS" if k == 0 else f"DESCRIPTIONS{k // _NAMES_PER_PARAMETER + 1}"
             new.parameter("POINT", _strings_parameter(key, descriptions[k : k + _NAMES_PER_PARAMETER]))
+    added = []
     for pj in range(point.nbParameters()):
         parameter = point.parameter(pj)
         if read_point.isParameter(parameter.name()):
             was = read_point.parameter(parameter.name())
             parameter.description(was.description())
-            parameter.lock() if was.isLocked() else parameter.unlock()
-    for extra in ("UNITS2", "UNITS3"):  # ezc3d adds these beyond 255 points
-        if point.isParameter(extra) and not read_point.isParameter(extra):
-            point.remove(extra)
+            if was.isLocked():
+                parameter.lock()
+            else:
+                parameter.unlock()
+        elif re.fullmatch(r"UNITS\d+", parameter.name()):
+            added.append(parameter.name())  # ezc3d adds UNITS2… beyond 255 points
+    for name in added:
+        point.remove(name)
     new.import_numpy_data(points, residuals, masks, c3d["data"]["analogs"], c3d["data"]["rotations"])
     new.write(str(path), _swig.WriteOptions())
 
