@@ -1,11 +1,13 @@
 """Command line: ``sklearn-mocap train | label | evaluate | demo`` (also ``python -m sklearn_mocap``).
 
-* ``train TRIALS... -o model.joblib``: fit a :class:`~sklearn_mocap.MarkerLabeler`
-  on labeled C3D, TRC or CSV/TSV trials and save it with joblib;
-* ``label model.joblib IN.c3d -o OUT.c3d``: label the raw cloud of every frame
+* ``train TRIALS... -o model.skops``: fit a :class:`~sklearn_mocap.MarkerLabeler`
+  on labeled C3D, TRC or CSV/TSV trials and save it (:func:`~sklearn_mocap.io.save_model`:
+  a ``.skops`` file, which loads without running code, or a ``.joblib`` pickle);
+* ``label model.skops IN.c3d -o OUT.c3d``: label the raw cloud of every frame
   of a capture (its labels, if any, are discarded) and write C3D, TRC or CSV
-  by the output's extension;
-* ``evaluate model.joblib TRIALS...``: the per-marker FA / FO / recall table
+  by the output's extension; the output may not be the input file unless
+  ``--overwrite`` is given;
+* ``evaluate model.skops TRIALS...``: the per-marker FA / FO / recall table
   on labeled trials, on their raw clouds or with simulated occlusions and ghosts;
 * ``demo``: the README's main job, on built-in synthetic people (no files needed).
 
@@ -30,9 +32,14 @@ second search of the markers it leaves open, with every interval
 fewer labels.
 ``--relaxed-search`` turns it on for a model saved before it existed.
 
-Errors (a missing or unreadable file, a model and a file with other markers)
-print one line and exit with status 1; files are written atomically, so a
-failed run leaves nothing half written.
+A ``.joblib`` model file is code: loading it runs whatever it holds, so use
+one only from someone you trust (``.skops`` files load without running code).
+
+Errors (a missing or unreadable file, a model and a file with other markers,
+an output folder that does not exist or cannot be written, checked before any
+fit or labeling) print one line and exit with status 1; files are written
+atomically and read back before they replace anything, so a failed run
+leaves nothing half written.
 """
 
 from __future__ import annotations
@@ -71,20 +78,58 @@ _COMPLETION_MODE_HELP = (
 )
 
 
-def _read_trial(path, markers, on_missing="raise"):
-    """Frames and labels of one trial, by extension; ``(frames, labels, capture or None)``."""
-    from .io import read_c3d, read_table, read_trc
+_MODEL_SAFETY = (
+    "A model file saved as .skops loads without running code. A .joblib (pickle) model file is code: "
+    "loading it runs whatever it holds, so label or evaluate with one only if it comes from someone you trust."
+)
+_OUTPUT_MODEL_HELP = (
+    "model file to write: NAME.skops (the format to use: it loads without running code) or NAME.joblib "
+    "(a pickle, which runs code when loaded)"
+)
+_MODEL_HELP = (
+    "model file from 'train': .skops, or .joblib, which runs code when loaded (use one only from someone you trust)"
+)
+_ON_MISSING_HELP = (
+    "a trial that lacks a marker of the model entirely: raise = stop with an error (default), ignore = read it "
+    "with that marker absent in every frame"
+)
+_SUBJECT_HELP = "with several subjects in one C3D file (labels Name:LASI), the one whose markers to read"
+
+#: How the error messages of sklearn_mocap.io spell their Python options on the command line.
+_CLI_SPELLING = {
+    "on_missing='ignore'": "pass --on-missing ignore",
+    "subject=": "pass --subject NAME",
+    "overwrite=True": "pass --overwrite",
+    "n_frames=": None,
+    "allow_pickle=True": None,
+}
+
+
+def _read_trial(path, markers, on_missing="raise", subject=None, discard_labels=False):
+    """Frames and labels of one trial, by extension; ``(frames, labels, capture or None)``.
+
+    ``discard_labels`` reads a table whatever its labels name (``label``
+    discards them): its labels come back all ``-1``.
+    """
+    from .io import read_c3d, read_trc
+    from .io._table import _from_table, _read_table_file
+    from .markers import get_marker_model
 
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such file")
     suffix = path.suffix.lower()
+    if subject is not None and suffix != ".c3d":
+        raise ValueError(f"{path}: --subject applies to C3D files only")
     if suffix == ".c3d":
-        capture = read_c3d(path, markers=markers, on_missing=on_missing)
+        capture = read_c3d(path, markers=markers, on_missing=on_missing, subject=subject)
     elif suffix == ".trc":
         capture = read_trc(path, markers=markers, on_missing=on_missing)
     elif suffix in (".csv", ".tsv") or path.name.lower().endswith((".csv.gz", ".tsv.gz")):
-        frames, labels = read_table(path, markers=markers)
+        table, path = _read_table_file(path)
+        if discard_labels:
+            table = table.drop(columns=["label"], errors="ignore").assign(label_index=-1)
+        frames, labels = _from_table(table, get_marker_model(markers), None, source=path)
         return frames, labels, None
     else:
         raise ValueError(f"{path}: unknown file type {suffix!r}; expected one of {', '.join(_READABLE)}")
@@ -112,17 +157,12 @@ def _load_labeler(path, forward_fallback=None, completion_mode=None, relaxed_sea
     ``relaxed_search`` whether the pass runs its relaxed search (on: the
     model's own margins, or the labeler's defaults for a model without them).
     """
-    import joblib
-
+    from .io import load_model
     from .labeler import _COMPLETION_RELAXED_MARGIN, _COMPLETION_RELAXED_OUTLIER_MARGIN, MarkerLabeler
 
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such model file")
-    try:
-        labeler = joblib.load(path)
-    except Exception as exc:  # joblib raises many kinds on a file that is not one of its pickles
-        raise ValueError(f"{path}: not a model saved by 'sklearn-mocap train' ({exc.__class__.__name__})") from None
+    # The command loads joblib models too: its help says that they are code.
+    labeler = load_model(path, allow_pickle=True)
     if not isinstance(labeler, MarkerLabeler) or not hasattr(labeler, "model_"):
         raise ValueError(f"{path}: not a fitted MarkerLabeler (saved by 'sklearn-mocap train')")
     for flag, wanted in (("--forward-fallback", forward_fallback), ("--relaxed-search", relaxed_search)):
@@ -144,18 +184,19 @@ def _load_labeler(path, forward_fallback=None, completion_mode=None, relaxed_sea
 
 
 def _train(args) -> int:
-    import joblib
-
-    from .io._capture import _atomic_target
+    from .io import save_model
+    from .io._capture import _check_output_path
     from .labeler import MarkerLabeler, _default_completion_solver
     from .markers import get_marker_model
 
+    # Before the fit: a fit lost to an output that cannot be written costs minutes.
+    out = _check_output_path(args.output, inputs=args.trials, overwrite=None)
     markers = args.markers.split(",") if args.markers else "helen-hayes"
     model = get_marker_model(markers)
     frames, labels, groups = [], [], []
     people = _people(args.trials, args.group_by)
     for path, person in zip(args.trials, people):
-        f, lab, _ = _read_trial(path, model)
+        f, lab, _ = _read_trial(path, model, args.on_missing, args.subject)
         frames += f
         labels += lab
         groups += [person] * len(f)
@@ -189,9 +230,7 @@ def _train(args) -> int:
         verbose=1,
     )
     labeler.fit(frames, labels, groups=groups if len(set(people)) > 1 else None)
-    out = Path(args.output)
-    with _atomic_target(out, suffix=out.suffix) as tmp:
-        joblib.dump(labeler, tmp)
+    save_model(labeler, out)
     fallback = labeler.completion_ is not None and labeler.completion_.forward_fallback
     print(f"Saved the labeler ({len(labeler.ensemble_.solvers_)} partial solvers"
           f"{', completion on' if labeler.completion_ is not None else ''}"
@@ -203,6 +242,7 @@ def _train(args) -> int:
 def _label(args) -> int:
     from .frames import frames_to_markers
     from .io import write_c3d, write_table, write_trc
+    from .io._capture import _check_output_path
 
     labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode, args.relaxed_search)
     model = labeler.model_
@@ -210,23 +250,39 @@ def _label(args) -> int:
     suffix = out.suffix.lower()
     if suffix not in (".c3d", ".trc", ".csv", ".tsv"):
         raise ValueError(f"{out}: unknown output type {suffix!r}; expected .c3d, .trc, .csv or .tsv")
-    frames, _, capture = _read_trial(args.input, model, on_missing="ignore")
+    if not Path(args.input).is_file():
+        raise FileNotFoundError(f"{args.input}: no such file")
+    # Before the labeling: the folder is writable, and the output is not the input.
+    _check_output_path(out, inputs=[args.input], overwrite=args.overwrite)
+    frames, _, capture = _read_trial(args.input, model, "ignore", args.subject, discard_labels=True)
     tic = time.perf_counter()
     labels = labeler.predict(frames)
     seconds = time.perf_counter() - tic
     rate = capture.rate if capture is not None else None
     first = capture.first_frame if capture is not None else None
+    notes = []
     if suffix == ".c3d":
         write_c3d(out, frames, labels, markers=model, rate=rate, first_frame=first)
+        at_origin = sum(int((f == 0).all(axis=1).sum()) for f in frames)
+        if at_origin:
+            notes.append(f"{at_origin} points exactly at (0, 0, 0) are written but read back as missing "
+                         "(C3D's convention for a missing point).")
     elif suffix == ".trc":
-        arrays, _ = frames_to_markers(frames, labels, model.n_markers)
+        arrays, unlabeled = frames_to_markers(frames, labels, model.n_markers)
         write_trc(out, arrays, markers=model, rate=rate, first_frame=first)
+        dropped = sum(len(u) for u in unlabeled)
+        if dropped:
+            notes.append(f"{dropped} unlabeled points are not written: a TRC file holds labeled markers only "
+                         "(write .c3d or .csv to keep them).")
     else:
         write_table(out, frames, labels, markers=model)
-    counts = np.bincount(np.concatenate(labels)[np.concatenate(labels) >= 0], minlength=model.n_markers) if labels else np.zeros(model.n_markers)
+    flat = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
+    counts = np.bincount(flat[flat >= 0], minlength=model.n_markers)
     n = max(len(frames), 1)
     print(f"Labeled {len(frames)} frames ({sum(len(f) for f in frames)} points) of {args.input} "
           f"in {seconds:.1f} s; wrote {out}.")
+    for note in notes:
+        print(f"Note: {note}")
     print("Share of frames with each marker labeled:")
     print("  " + "  ".join(f"{name} {100 * c / n:.1f}%" for name, c in zip(model.names, counts)))
     return 0
@@ -238,9 +294,16 @@ def _evaluate(args) -> int:
 
     labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode, args.relaxed_search)
     model = labeler.model_
+    if not 0 <= args.occlusions < model.n_markers:
+        raise ValueError(
+            f"--occlusions {args.occlusions}: the model has {model.n_markers} markers, so from 0 to "
+            f"{model.n_markers - 1} can be removed per frame"
+        )
+    if args.ghosts < 0:
+        raise ValueError(f"--ghosts {args.ghosts}: the number of stray points must be >= 0")
     frames, truth = [], []
     for path in args.trials:
-        f, lab, _ = _read_trial(path, model)
+        f, lab, _ = _read_trial(path, model, args.on_missing, args.subject)
         if args.occlusions or args.ghosts:
             arrays, _ = frames_to_markers(f, lab, model.n_markers)
             f, lab = simulate_frames(
@@ -249,6 +312,8 @@ def _evaluate(args) -> int:
             )
         frames += list(f)
         truth += list(lab)
+    if not frames:
+        raise ValueError(f"nothing to evaluate: {', '.join(args.trials)} hold no frame")
     what = (f"{args.occlusions} simulated occlusions and {args.ghosts} ghosts per frame"
             if args.occlusions or args.ghosts else "raw clouds")
     _label_and_report(labeler, frames, truth, f"{len(frames)} frames of {len(args.trials)} trials ({what})")
@@ -263,13 +328,21 @@ def _label_and_report(labeler, frames, truth, what):
     tic = time.perf_counter()
     labels = labeler.predict(frames)
     seconds = time.perf_counter() - tic
-    report = labeling_report(truth, labels, names)
-    print(report[["FA #", "FA %", "FO #", "FO %", "recall %"]].round(3).to_string())
+    # A rate with nothing to count (no marker present, none assigned) is n/a, not 0 or 100 %.
+    report = labeling_report(truth, labels, names, zero_division=np.nan)
+    print(report[["FA #", "FA %", "FO #", "FO %", "recall %"]].round(3).to_string(na_rep="n/a"))
+    fa = false_assignment_rate(truth, labels, zero_division=np.nan)
+    fo = false_occlusion_rate(truth, labels, len(names), zero_division=np.nan)
+    recall = present_recall(truth, labels, zero_division=np.nan)
     print(
-        f"\n{what}: FA {false_assignment_rate(truth, labels):.3%}, "
-        f"FO {false_occlusion_rate(truth, labels, len(names)):.2%}, "
-        f"recall {present_recall(truth, labels):.2%}; {len(frames) / max(seconds, 1e-9):,.0f} frames/s."
+        f"\n{what}: FA {_percent(fa, 3)}, FO {_percent(fo, 2)}, recall {_percent(recall, 2)}; "
+        f"{len(frames) / max(seconds, 1e-9):,.0f} frames/s."
     )
+
+
+def _percent(rate, decimals):
+    """``'12.34%'``, or ``'n/a'`` for a rate of nothing (NaN)."""
+    return "n/a" if np.isnan(rate) else f"{rate:.{decimals}%}"
 
 
 def _demo(args) -> int:
@@ -336,12 +409,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sklearn-mocap",
         description="Label optical motion-capture point clouds from geometry alone.",
+        epilog=_MODEL_SAFETY,
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
-    train = sub.add_parser("train", help="fit a labeler on labeled trials and save it")
+    train = sub.add_parser("train", help="fit a labeler on labeled trials and save it", epilog=_MODEL_SAFETY)
     train.add_argument("trials", nargs="+", help="labeled C3D, TRC, CSV or TSV files")
-    train.add_argument("-o", "--output", required=True, help="model file to write (joblib)")
+    train.add_argument("-o", "--output", required=True, help=_OUTPUT_MODEL_HELP)
     train.add_argument("--markers", help="comma-separated marker names (default: the Helen Hayes set)")
     train.add_argument("--target-hit-rate", type=float, default=0.9999, help="default 0.9999")
     train.add_argument("--strategy", default="greedy-bottom-up",
@@ -355,26 +429,34 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--group-by", choices=["folder", "file"], default="folder",
                        help="person of a trial: its first folder below the trials' common folder (default) "
                             "or the file itself")
+    train.add_argument("--on-missing", choices=["raise", "ignore"], default="raise", help=_ON_MISSING_HELP)
+    train.add_argument("--subject", help=_SUBJECT_HELP)
     train.add_argument("--n-jobs", type=int, default=None, help="parallel jobs (default 1)")
     train.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     train.set_defaults(run=_train)
 
-    label = sub.add_parser("label", help="label every frame of a capture and write it")
-    label.add_argument("model", help="model file from 'train'")
+    label = sub.add_parser("label", help="label every frame of a capture and write it", epilog=_MODEL_SAFETY)
+    label.add_argument("model", help=_MODEL_HELP)
     label.add_argument("input", help="capture to label (C3D, TRC, CSV or TSV); its labels are discarded")
     label.add_argument("-o", "--output", required=True, help="labeled file: .c3d, .trc, .csv or .tsv")
+    label.add_argument("--overwrite", action="store_true",
+                       help="allow the output to be the input file (by any name): it is replaced, atomically, "
+                            "and what it held beyond the labeled points (analogs, events, other labels) is lost")
+    label.add_argument("--subject", help=_SUBJECT_HELP)
     label.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
     label.add_argument("--completion-mode", choices=_COMPLETION_MODES, help=_COMPLETION_MODE_HELP)
     label.add_argument("--relaxed-search", action=argparse.BooleanOptionalAction, help=_RELAXED_SEARCH_HELP)
     label.set_defaults(run=_label)
 
-    evaluate = sub.add_parser("evaluate", help="per-marker FA / FO / recall on labeled trials")
-    evaluate.add_argument("model", help="model file from 'train'")
+    evaluate = sub.add_parser("evaluate", help="per-marker FA / FO / recall on labeled trials", epilog=_MODEL_SAFETY)
+    evaluate.add_argument("model", help=_MODEL_HELP)
     evaluate.add_argument("trials", nargs="+", help="labeled C3D, TRC, CSV or TSV files")
     evaluate.add_argument("--occlusions", type=int, default=0,
                           help="markers removed per frame (default 0: the raw clouds as recorded)")
     evaluate.add_argument("--ghosts", type=int, default=0, help="stray points added per frame (default 0)")
     evaluate.add_argument("--seed", type=int, default=0, help="random seed of the simulation (default 0)")
+    evaluate.add_argument("--on-missing", choices=["raise", "ignore"], default="raise", help=_ON_MISSING_HELP)
+    evaluate.add_argument("--subject", help=_SUBJECT_HELP)
     evaluate.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
     evaluate.add_argument("--completion-mode", choices=_COMPLETION_MODES, help=_COMPLETION_MODE_HELP)
     evaluate.add_argument("--relaxed-search", action=argparse.BooleanOptionalAction, help=_RELAXED_SEARCH_HELP)
@@ -400,8 +482,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if getattr(args, "held_out", 1) >= getattr(args, "people", 2):
         parser.error("--held-out must be smaller than --people")
+    from .io._capture import _spelling
+
     try:
-        return args.run(args)
+        with _spelling(_CLI_SPELLING):
+            return args.run(args)
     except (ValueError, OSError, KeyError) as exc:
         print(f"sklearn-mocap: error: {exc}", file=sys.stderr)
         return 1

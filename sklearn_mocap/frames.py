@@ -102,6 +102,14 @@ def check_frames(X, *, ensure_finite: bool = True, return_mask: bool = False):
     """
     if isinstance(X, (str, bytes)) or X is None:
         raise ValueError(f"Expected frames (a list of (n_points, 3) arrays), got {type(X).__name__}.")
+    if hasattr(X, "columns") and hasattr(X, "iloc"):
+        # Iterating a DataFrame gives its column names, which would be read as frames.
+        raise ValueError(
+            f"Expected frames (a list of (n_points, 3) arrays), got a {type(X).__name__} with columns "
+            f"{', '.join(map(str, list(X.columns)[:8]))}. A long table, one row per point with frame, x, "
+            "y, z columns, is read into frames and labels by sklearn_mocap.io.from_table (read_table "
+            "for a file); one frame's points go in as table[['x', 'y', 'z']].to_numpy()."
+        )
     if isinstance(X, np.ndarray) and X.dtype != object:
         if X.ndim != 3 or X.shape[2] != 3:
             raise ValueError(

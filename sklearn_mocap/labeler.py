@@ -33,7 +33,7 @@ from .frames import check_frames, check_labels, frames_to_csr, frames_to_markers
 from .markers import MarkerModel, get_marker_model
 from .metrics import labeling_score
 from .solver import PartialSolver
-from .utils._persistence import ParametersAddedLaterMixin
+from .utils._persistence import ParametersAddedLaterMixin, VersionStampMixin
 from .verifier import GeometricAdaBoostVerifier
 
 __all__ = ["MarkerLabeler"]
@@ -207,7 +207,7 @@ def _label_chunk(ensemble, completion, frames, mode, evidence=True):
     return labels, n_agree, best, source
 
 
-class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
+class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     """Label the points of motion-capture frames with the markers of a model.
 
     ``fit`` learns from labeled frames (points and the marker of each
@@ -663,7 +663,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         frames = check_frames(X)
         labels = self.predict(frames)
         arrays, _ = frames_to_markers(frames, labels, self.model_.n_markers)
-        return arrays.reshape(len(frames), -1)
+        return arrays.reshape(len(frames), 3 * self.model_.n_markers)  # (0, 3 m) for no frame
 
     def fit_transform(self, X, y=None, groups=None):
         """Fit on labeled frames, then return their labeled table (see :meth:`transform`)."""

@@ -59,6 +59,7 @@ axis is up (z for Vicon gait labs).
 
 from __future__ import annotations
 
+import functools
 import os
 import re
 import struct
@@ -69,7 +70,7 @@ import numpy as np
 
 from ..frames import check_frames, check_labels, check_marker_arrays
 from ..markers import get_marker_model
-from ._capture import Capture, _atomic_target, _check_on_missing, _clouds, _units_scale
+from ._capture import _IGNORE_MISSING, Capture, _atomic_target, _check_on_missing, _clouds, _spell, _units_scale
 
 __all__ = ["C3DReadError", "read_c3d", "write_c3d"]
 
@@ -427,7 +428,7 @@ def read_c3d(
             n, ix = next(iter(repeated.items()))
             raise ValueError(
                 f"{path}: marker {n!r} is stored on {len(ix)} trajectories "
-                f"({', '.join(repr(file_labels[i]) for i in ix)}); pass subject= to choose "
+                f"({', '.join(repr(file_labels[i]) for i in ix)}); {_spell('subject=')} to choose "
                 "the subject whose markers to read."
             )
         protected = {ix[0] for ix in hits.values()}
@@ -449,7 +450,7 @@ def read_c3d(
         if len(set(chosen)) != len(chosen):
             dup = next(n for n in chosen if chosen.count(n) > 1)
             raise ValueError(
-                f"{path}: marker {dup!r} is stored on several trajectories; pass subject= "
+                f"{path}: marker {dup!r} is stored on several trajectories; {_spell('subject=')} "
                 "or an explicit marker list."
             )
         if not chosen:
@@ -465,7 +466,7 @@ def read_c3d(
         hint = f"; the file has {', '.join(near)} (names are case-sensitive)" if near else ""
         raise ValueError(
             f"{path}: the file lacks marker(s) {', '.join(missing)} of marker model "
-            f"{model.name!r}{hint} (pass on_missing='ignore' to read it with NaN columns)."
+            f"{model.name!r}{hint} ({_spell(_IGNORE_MISSING)} to read it with NaN columns)."
         )
 
     marker_arrays = np.full((n_frames, model.n_markers, 3), np.nan)
@@ -569,8 +570,9 @@ def write_c3d(
     with residual -1 (what readers take for "missing"); a point exactly at
     ``(0, 0, 0)`` reads back as missing, the zero convention of some writers.
     The file is written to
-    a temporary file in the same folder and moved into place, so an error
-    never leaves a half-written file.
+    a temporary file in the same folder, read back (its frame and point
+    counts checked: ezc3d does not raise on a full disk) and moved into place,
+    so an error raises :class:`OSError` and never leaves a half-written file.
 
     Parameters
     ----------
@@ -653,5 +655,34 @@ def write_c3d(
     }
     c3d.add_parameter("MANUFACTURER", "SOFTWARE", ["sklearn-mocap"])
     target = Path(os.fspath(path))
-    with _atomic_target(target, suffix=".c3d") as tmp:
+    check = functools.partial(_check_written_c3d, n_frames=n_frames, n_points=n_traj, target=target)
+    with _atomic_target(target, suffix=".c3d", verify=check) as tmp:
         c3d.write(str(tmp))
+
+
+def _check_written_c3d(path, n_frames, n_points, target):
+    """Raise :class:`OSError` unless the C3D file at ``path`` holds ``n_frames`` frames of ``n_points`` points.
+
+    ezc3d's ``write`` does not raise on an I/O error (a full disk): it leaves
+    a file cut short. The sizes are checked first, in Python, because ezc3d
+    crashes on a file cut inside its parameter section; then ezc3d reads it
+    back. Every C3D writer calls this on its temporary file, through
+    ``_atomic_target(..., verify=...)``.
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    try:
+        raw = _check_structure(path, size)
+        _check_data_size(path, size, raw, n_frames, raw["float"])
+        points = ezc3d.c3d(str(path))["data"]["points"]
+    except (C3DReadError, OSError, RuntimeError, ValueError) as exc:
+        raise OSError(
+            f"Cannot write {target}: the file written is incomplete (is the disk full?): "
+            f"{str(exc).removeprefix(f'{path}: ').rstrip('.')}; nothing was changed."
+        ) from None
+    if points.shape[1:] != (n_points, n_frames):
+        raise OSError(
+            f"Cannot write {target}: the file written reads back with {points.shape[2]} frames of "
+            f"{points.shape[1]} points instead of {n_frames} of {n_points} (is the disk full?); "
+            "nothing was changed."
+        )

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import os
+import tempfile
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,24 +55,153 @@ def _check_on_missing(on_missing) -> str:
     return on_missing
 
 
+def _check_output_path(path, *, inputs=(), overwrite=False):
+    """Check, before any long work, that ``path`` can be written; return it as a :class:`~pathlib.Path`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to write.
+    inputs : sequence of str or path-like, default=()
+        Files the run reads. Writing over one of them would lose what it holds
+        beyond what the run writes back (a C3D file's analogs, events, other
+        labels), so ``path`` naming one of them, by this or another name (a hard
+        link, a symbolic link), is an error unless ``overwrite`` is true.
+    overwrite : bool or None, default=False
+        Allow ``path`` to be one of ``inputs``; the write is atomic all the same.
+        ``None``: never, and the message offers no way to (a model written
+        over a capture).
+
+    Returns
+    -------
+    path : Path
+
+    Raises
+    ------
+    FileNotFoundError
+        If the folder of ``path`` does not exist.
+    PermissionError
+        If the folder cannot be written into (read-only folder or file system).
+    ValueError
+        If ``path`` is a folder, or one of ``inputs`` without ``overwrite``.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from sklearn_mocap.io._capture import _check_output_path
+    >>> folder = tempfile.mkdtemp()
+    >>> _check_output_path(os.path.join(folder, "labeled.c3d")).name
+    'labeled.c3d'
+    >>> _check_output_path(os.path.join(folder, "no_such_folder", "labeled.c3d"))
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: Cannot write ...labeled.c3d: folder ...no_such_folder does not exist.
+    """
+    path = Path(os.fspath(path))
+    folder = path.parent
+    if not folder.is_dir():
+        raise FileNotFoundError(f"Cannot write {path}: folder {folder} does not exist.")
+    if path.is_dir():
+        raise ValueError(f"Cannot write {path}: it is a folder.")
+    if path.exists():
+        for source in inputs:
+            source = Path(os.fspath(source))
+            if source.exists() and os.path.samefile(path, source) and not overwrite:
+                same = "" if path.absolute() == source.absolute() else f" (the same file as {source})"
+                hint = None if overwrite is None else _spell("overwrite=True")
+                raise ValueError(
+                    f"Refusing to write {path}: it is the input file{same}, and writing it would lose "
+                    f"what the input holds beyond the output; choose another output"
+                    + (f", or {hint} to replace it." if hint else ".")
+                )
+    # Try for real: permission bits do not tell (root, read-only mounts, network shares).
+    try:
+        with tempfile.TemporaryFile(dir=folder, prefix=f".{path.name}.", suffix=".probe"):
+            pass
+    except OSError as exc:
+        raise PermissionError(
+            f"Cannot write {path}: folder {folder} is not writable ({exc.strerror or exc})."
+        ) from None
+    return path
+
+
+#: How the messages of :mod:`sklearn_mocap.io` spell a Python option, where a caller
+#: (the command line) spells it otherwise: ``"on_missing='ignore'"`` -> ``"--on-missing ignore"``.
+_OPTION_SPELLING = contextvars.ContextVar("option_spelling", default=None)
+
+
+#: The option that reads a file lacking some model markers (their columns NaN).
+_IGNORE_MISSING = "on_missing='ignore'"
+
+
+def _spell(option: str):
+    """``'pass ' + option`` (``option`` as written in Python), or the caller's name for it (``None``: it has none)."""
+    names = _OPTION_SPELLING.get()
+    if names and option in names:
+        return names[option]
+    return f"pass {option}"
+
+
 @contextlib.contextmanager
-def _atomic_target(path, suffix=""):
-    """Yield a temporary path beside ``path``; move it onto ``path`` only on success.
+def _spelling(names):
+    """Within the block, the messages of the readers and writers spell the options as ``names`` maps them."""
+    token = _OPTION_SPELLING.set(names)
+    try:
+        yield
+    finally:
+        _OPTION_SPELLING.reset(token)
+
+
+@contextlib.contextmanager
+def _atomic_target(path, suffix="", *, verify=None):
+    """Yield a temporary path beside ``path``; check it and move it onto ``path`` only on success.
 
     The temporary file lives in the same folder so that :func:`os.replace` is an
     atomic rename: a reader sees either the old file or the complete new one,
-    never a half-written file, and an error leaves nothing behind.
+    never a half-written file, and an error leaves nothing behind (an existing
+    ``path`` keeps its content).
+
+    Parameters
+    ----------
+    path : path-like
+        The target.
+    suffix : str, default=''
+        Ending of the temporary name (writers that pick the format by extension).
+    verify : callable, optional
+        ``verify(tmp)`` reads the written file back and raises :class:`OSError`
+        when it is not what was meant to be written (a writer that does not
+        raise on a full disk, such as ezc3d's). Every writer passes one: see
+        :func:`_check_written_size` and ``_c3d._check_written_c3d``.
     """
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise FileNotFoundError(f"Cannot write {path}: folder {path.parent} does not exist.")
+    path = _check_output_path(path)
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp{suffix}")
     try:
-        yield tmp
+        try:
+            yield tmp
+        except OSError as exc:  # name the target, not the temporary file
+            if str(exc).startswith("Cannot write"):
+                raise
+            raise type(exc)(f"Cannot write {path}: {exc.strerror or exc}.") from None
+        if not tmp.is_file():
+            raise OSError(f"Cannot write {path}: nothing was written (is the disk full?).")
+        with open(tmp, "rb+") as fh:  # on the disk before the rename makes it the file
+            os.fsync(fh.fileno())
+        if verify is not None:
+            verify(tmp)
         os.replace(tmp, path)
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
+
+
+def _check_written_size(path, expected: int, target) -> None:
+    """Raise :class:`OSError` when the file at ``path`` does not hold ``expected`` bytes (a write cut short)."""
+    size = os.path.getsize(path)
+    if size != expected:
+        raise OSError(
+            f"Cannot write {target}: the file written holds {size} of its {expected} bytes "
+            "(is the disk full?); nothing was changed."
+        )
 
 
 @dataclass(repr=False, eq=False)

@@ -24,6 +24,7 @@ the frames run up to the largest ``frame`` value.
 
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 
@@ -32,7 +33,7 @@ import pandas as pd
 
 from ..frames import check_frames, check_labels
 from ..markers import get_marker_model
-from ._capture import Capture, _atomic_target
+from ._capture import Capture, _atomic_target, _spell
 
 __all__ = ["from_table", "read_table", "to_table", "write_table"]
 
@@ -129,7 +130,40 @@ def from_table(table, markers="helen-hayes", n_frames=None):
     >>> labels[0].tolist()
     [0, -1, 1]
     """
-    model = get_marker_model(markers)
+    return _from_table(table, get_marker_model(markers), n_frames)
+
+
+#: Empty frames a table may imply beyond its rows (a frame index far past the rows
+#: would otherwise allocate that many frames: a corrupt or hostile file).
+_MAX_EMPTY_FRAMES = 1_000_000
+
+
+def _row(where, row) -> str:
+    """``'trial.csv, line 12'`` for a file (its header is line 1), ``'Row 10'`` (the position) for a DataFrame."""
+    return f"{where[:-2]}, line {row + 2}" if where else f"Row {row}"
+
+
+def _numbers(table, column, where, integer=False) -> np.ndarray:
+    """Column ``column`` as numbers; an error names the row and column of the first cell that is not one."""
+    values = table[column]
+    if values.dtype.kind in "iu" or (values.dtype.kind == "f" and not integer):
+        return values.to_numpy()
+    numeric = pd.to_numeric(values, errors="coerce").to_numpy(dtype=np.float64)
+    bad = np.isnan(numeric) if values.dtype.kind != "f" else np.zeros(len(numeric), dtype=bool)
+    if integer:
+        bad |= np.isfinite(numeric) & (numeric != np.round(numeric))
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        text = str(values.iloc[row])
+        what = "an empty cell" if text.strip() == "" else f"{text!r}"
+        kind = "a whole number" if integer else "a number"
+        raise ValueError(f"{_row(where, row)}, column {column!r}: {what}, expected {kind}.")
+    return numeric.astype(np.int64) if integer else numeric
+
+
+def _from_table(table, model, n_frames, source=""):
+    """:func:`from_table` with the model resolved; ``source`` (a file name) prefixes the messages."""
+    where = f"{source}: " if source else ""
     if not isinstance(table, pd.DataFrame):
         raise ValueError(f"Expected a pandas DataFrame; got {type(table).__name__}.")
     columns = set(table.columns)
@@ -138,27 +172,32 @@ def from_table(table, markers="helen-hayes", n_frames=None):
         lacking.append("label or label_index")
     if lacking:
         raise ValueError(
-            f"The table lacks column(s) {', '.join(lacking)}; it has "
+            f"{where}The table lacks column(s) {', '.join(lacking)}; it has "
             f"{', '.join(map(str, table.columns))}."
         )
-    frame = table["frame"].to_numpy()
-    if frame.size and (frame.dtype.kind not in "iu" or frame.min() < 0):
-        if frame.dtype.kind == "f" and np.all(frame == np.round(frame)) and frame.min() >= 0:
-            frame = frame.astype(np.int64)
-        else:
-            raise ValueError("Column 'frame' must hold whole numbers >= 0.")
-    frame = frame.astype(np.int64)
+    frame = _numbers(table, "frame", where, integer=True).astype(np.int64)
+    if frame.size and frame.min() < 0:
+        row = int(np.argmax(frame < 0))
+        raise ValueError(f"{_row(where, row)}, column 'frame': {frame[row]}; frames are numbered from 0.")
     if n_frames is None:
         n_frames = table.attrs.get("n_frames", int(frame.max()) + 1 if frame.size else 0)
+        if n_frames > len(table) + _MAX_EMPTY_FRAMES:
+            row = int(np.argmax(frame))
+            hint = _spell("n_frames=")
+            raise ValueError(
+                f"{_row(where, row)} has frame {frame[row]}, but the table has {len(table)} rows: "
+                f"more than {_MAX_EMPTY_FRAMES:,} empty frames would be made; a corrupt file?"
+                + (f" ({hint} to read that many frames.)" if hint else "")
+            )
     n_frames = int(n_frames)
     if frame.size and frame.max() >= n_frames:
-        raise ValueError(f"The table has frame {int(frame.max())} but n_frames={n_frames}.")
+        raise ValueError(f"{where}The table has frame {int(frame.max())} but n_frames={n_frames}.")
 
     n = model.n_markers
     if "label_index" in table.columns:
-        index = table["label_index"].to_numpy()
-        if index.size and (index.dtype.kind not in "iu" or index.min() < -1 or index.max() >= n):
-            raise ValueError(f"Column 'label_index' must hold integers in -1..{n - 1}.")
+        index = _numbers(table, "label_index", where, integer=True)
+        if index.size and (index.min() < -1 or index.max() >= n):
+            raise ValueError(f"{where}Column 'label_index' must hold integers in -1..{n - 1}.")
         index = index.astype(np.int64)
         if "label" in table.columns:
             names = np.array(list(model.names) + [""], dtype=object)
@@ -167,8 +206,8 @@ def from_table(table, markers="helen-hayes", n_frames=None):
             if bad.size:
                 row = bad[0]
                 raise ValueError(
-                    f"Row {row}: label {given[row]!r} disagrees with label_index {index[row]} "
-                    f"({names[index[row]]!r} in this model)."
+                    f"{_row(where, row)}: label {given[row]!r} disagrees with label_index "
+                    f"{index[row]} ({names[index[row]]!r} in this model)."
                 )
     else:
         position = {name: j for j, name in enumerate(model.names)}
@@ -177,14 +216,15 @@ def from_table(table, markers="helen-hayes", n_frames=None):
         unknown = sorted({g for g in given if g not in position})
         if unknown:
             raise ValueError(
-                f"Unknown marker name(s) {', '.join(map(repr, unknown))} in column 'label'; "
+                f"{where}Unknown marker name(s) {', '.join(map(repr, unknown))} in column 'label'; "
                 f"known names: {', '.join(model.names)}."
             )
         index = np.array([position[g] for g in given], dtype=np.int64)
 
-    order_keys = (table["point"].to_numpy(), frame) if "point" in table.columns else (frame,)
+    point = _numbers(table, "point", where, integer=True) if "point" in table.columns else None
+    order_keys = (point, frame) if point is not None else (frame,)
     order = np.lexsort(order_keys)
-    xyz = table[["x", "y", "z"]].to_numpy(dtype=np.float64)[order]
+    xyz = np.column_stack([_numbers(table, c, where) for c in "xyz"]).astype(np.float64)[order] if len(table) else np.empty((0, 3))
     index, frame = index[order], frame[order]
     offsets = np.zeros(n_frames + 1, dtype=np.int64)
     np.cumsum(np.bincount(frame, minlength=n_frames), out=offsets[1:])
@@ -211,7 +251,9 @@ def write_table(path, frames, labels=None, markers="helen-hayes"):
     """Write frames and labels as a long table, CSV or TSV by the file's extension.
 
     Floats are written in their shortest exact form, so :func:`read_table`
-    gets the same float64 values back. The write is atomic.
+    gets the same float64 values back. The write is atomic: a temporary
+    file, read back (its rows counted), then renamed over ``path``; a failed
+    write raises :class:`OSError` and leaves an existing file as it was.
 
     Parameters
     ----------
@@ -235,8 +277,22 @@ def write_table(path, frames, labels=None, markers="helen-hayes"):
     sep = _separator(path)
     table = frames if isinstance(frames, pd.DataFrame) else to_table(frames, labels, markers)
     suffix = "".join(path.suffixes[-2:]) if len(path.suffixes) > 1 else path.suffix
-    with _atomic_target(path, suffix=suffix) as tmp:
+    check = functools.partial(_check_written_table, sep=sep, n_rows=len(table), target=path)
+    with _atomic_target(path, suffix=suffix, verify=check) as tmp:
         table.to_csv(tmp, sep=sep, index=False)
+
+
+def _check_written_table(path, sep, n_rows, target):
+    """Raise :class:`OSError` unless the table written at ``path`` reads back with ``n_rows`` rows."""
+    try:
+        back = len(pd.read_csv(path, sep=sep, usecols=[0], keep_default_na=False, dtype=str))
+    except (OSError, ValueError, EOFError, pd.errors.ParserError) as exc:
+        raise OSError(f"Cannot write {target}: the file written does not read back ({exc}).") from None
+    if back != n_rows:
+        raise OSError(
+            f"Cannot write {target}: the file written reads back with {back} of its {n_rows} rows "
+            "(is the disk full?); nothing was changed."
+        )
 
 
 def read_table(path, markers="helen-hayes", n_frames=None, *, return_table=False):
@@ -257,6 +313,15 @@ def read_table(path, markers="helen-hayes", n_frames=None, *, return_table=False
     -------
     frames, labels : lists, or table : DataFrame
     """
+    model = get_marker_model(markers)
+    table, path = _read_table_file(path)
+    if return_table:
+        return table
+    return _from_table(table, model, n_frames, source=path)
+
+
+def _read_table_file(path):
+    """The table of a CSV/TSV file, as written; ``(table, path)``."""
     path = Path(os.fspath(path))
     sep = _separator(path)
     table = pd.read_csv(
@@ -266,6 +331,4 @@ def read_table(path, markers="helen-hayes", n_frames=None, *, return_table=False
         keep_default_na=False,
         dtype={"label": str},
     )
-    if return_table:
-        return table
-    return from_table(table, markers, n_frames)
+    return table, path

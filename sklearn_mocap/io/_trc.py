@@ -17,6 +17,7 @@ only: unlabeled points have no place in it.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from pathlib import Path
@@ -25,7 +26,7 @@ import numpy as np
 
 from ..frames import check_marker_arrays
 from ..markers import get_marker_model
-from ._capture import Capture, _atomic_target, _check_on_missing, _clouds, _units_scale
+from ._capture import _IGNORE_MISSING, Capture, _atomic_target, _check_on_missing, _check_written_size, _clouds, _spell, _units_scale
 
 __all__ = ["TRCReadError", "read_trc", "write_trc"]
 
@@ -179,7 +180,7 @@ def read_trc(path, markers="helen-hayes", vertical_axis=None, *, on_missing="rai
     if missing and on_missing == "raise":
         raise ValueError(
             f"{path}: the file lacks marker(s) {', '.join(missing)} of marker model "
-            f"{model.name!r} (pass on_missing='ignore' to read it with NaN columns)."
+            f"{model.name!r} ({_spell(_IGNORE_MISSING)} to read it with NaN columns)."
         )
     column_label = np.full(n_markers, -1, dtype=np.int64)
     marker_arrays = np.full((n_frames, model.n_markers, 3), np.nan)
@@ -219,7 +220,8 @@ def write_trc(
     Parameters
     ----------
     path : str or path-like
-        Target file; overwritten atomically (temporary file, then rename).
+        Target file; overwritten atomically (temporary file, its size checked,
+        then rename): a failed write raises :class:`OSError` and changes nothing.
     X : ndarray of shape (n_frames, n_markers, 3) or Capture
         Marker arrays in millimetres with NaN rows for absent markers. From a
         Capture only the model markers are written: TRC has no room for
@@ -301,6 +303,8 @@ def write_trc(
         for j in range(n_markers):
             cells.extend(("", "", "") if absent[i, j] else (fmt(v) for v in row[j]))
         lines.append("\t".join(cells))
-    with _atomic_target(target) as tmp:
-        with open(tmp, "x", encoding="utf-8", newline="\n") as fh:
-            fh.write("\n".join(lines) + "\n")
+    data = ("\n".join(lines) + "\n").encode("utf-8")
+    check = functools.partial(_check_written_size, expected=len(data), target=target)
+    with _atomic_target(target, verify=check) as tmp:
+        with open(tmp, "xb") as fh:
+            fh.write(data)
