@@ -265,14 +265,14 @@ def _label(args) -> int:
         write_c3d(out, frames, labels, markers=model, rate=rate, first_frame=first)
         at_origin = sum(int((f == 0).all(axis=1).sum()) for f in frames)
         if at_origin:
-            notes.append(f"{at_origin} points exactly at (0, 0, 0) are written but read back as missing "
-                         "(C3D's convention for a missing point).")
+            notes.append(f"C3D readers take a point exactly at (0, 0, 0) for a missing one: {at_origin} such "
+                         "point(s) written will read back as missing.")
     elif suffix == ".trc":
         arrays, unlabeled = frames_to_markers(frames, labels, model.n_markers)
         write_trc(out, arrays, markers=model, rate=rate, first_frame=first)
         dropped = sum(len(u) for u in unlabeled)
         if dropped:
-            notes.append(f"{dropped} unlabeled points are not written: a TRC file holds labeled markers only "
+            notes.append(f"a TRC file holds labeled markers only: {dropped} unlabeled point(s) not written "
                          "(write .c3d or .csv to keep them).")
     else:
         write_table(out, frames, labels, markers=model)

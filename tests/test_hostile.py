@@ -270,12 +270,14 @@ def test_train_checks_its_output_folder_before_the_fit(capture_file, tmp_path, c
     assert "Fitting" not in captured.out and time.perf_counter() - tic < 30
 
 
-def test_label_checks_its_output_folder_before_labeling(models, capture_file, tmp_path, capsys):
+def test_label_checks_its_output_folder_before_labeling(models, capture_file, tmp_path, capsys, monkeypatch):
     """Finding 6: ``label`` fails on a missing output folder before it labels."""
+    labeled = []
+    monkeypatch.setattr(MarkerLabeler, "predict", lambda self, X: labeled.append(X) or [np.full(len(f), -1) for f in X])
     out = tmp_path / "missing_folder" / "labeled.c3d"
     assert main(["label", str(models["skops"]), str(capture_file), "-o", str(out)]) == 1
-    captured = capsys.readouterr()
-    assert "missing_folder does not exist" in captured.err and "Labeled" not in captured.out
+    assert "missing_folder does not exist" in capsys.readouterr().err
+    assert not labeled  # the labeling never started
 
 
 # --- finding 7: messages that do not mislead ------------------------------------------------------
@@ -391,10 +393,13 @@ def test_label_says_what_the_output_format_drops(models, capture_file, tmp_path,
     source = tmp_path / "with_origin.csv"
     write_table(source, frames, [np.full(len(f), -1) for f in frames], markers=NAMES)
     assert main(["label", str(models["skops"]), str(source), "-o", str(tmp_path / "out.c3d")]) == 0
-    assert "Note: 1 points exactly at (0, 0, 0)" in capsys.readouterr().out
+    assert "Note: C3D readers take a point exactly at (0, 0, 0) for a missing one: 1 such point(s)" in (
+        capsys.readouterr().out)
     assert main(["label", str(models["skops"]), str(source), "-o", str(tmp_path / "out.trc")]) == 0
     printed = capsys.readouterr().out
-    assert "unlabeled points are not written: a TRC file holds labeled markers only" in printed
+    unlabeled = sum(int((lab < 0).sum()) for lab in load_model(models["skops"]).predict(frames))
+    assert unlabeled > 0
+    assert f"Note: a TRC file holds labeled markers only: {unlabeled} unlabeled point(s) not written" in printed
 
 
 # --- issue 34, item 4: command-line errors name command-line flags ------------------------------
