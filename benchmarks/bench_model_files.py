@@ -7,9 +7,10 @@ labeler fitted on fold 0's training people (the one ``bench_speed.py``
 times), side by side in one run: file size, save and load time (median of
 ``--repeats`` runs; each save writes, reads back and renames the file), and
 whether the labeler loaded from each file labels fold 0's raw clouds exactly
-as the fitted one.
+as the one saved.
 
     python benchmarks/bench_model_files.py              # one fit (cached), then seconds
+    python benchmarks/bench_model_files.py --model M    # a labeler saved before (train's output)
 
 Results: ``benchmarks/results/model-files.md``.
 """
@@ -51,12 +52,19 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5, help="timed saves and loads per format (default 5)")
     parser.add_argument("--frames", type=int, default=500, help="raw clouds labeled to compare (default 500)")
+    parser.add_argument("--model", help="measure this saved labeler (.skops or .joblib) instead of fold 0's")
+    parser.add_argument("--about", help="what the --model labeler is, for the report (default: its path)")
     args = parser.parse_args(argv)
 
     data, folds = gait_frozen_folds(seed=2, occlusions=(0,), ghosts=(0,), max_frames=None, repeats=1)
     fold = folds[0]
-    labeler = fitted_labeler(data.marker_arrays[fold.train_index], np.asarray(data.groups)[fold.train_index],
-                             clutter=training_clutter(data, fold.train_index), random_state=fold.fold)
+    if args.model:
+        labeler = load_model(args.model, allow_pickle=True)
+    else:
+        labeler = fitted_labeler(data.marker_arrays[fold.train_index], np.asarray(data.groups)[fold.train_index],
+                                 clutter=training_clutter(data, fold.train_index), random_state=fold.fold)
+    which = ((args.about or f"The labeler saved in `{args.model}`") if args.model
+             else "The default labeler fitted on fold 0's training people of gait-mcgill")
     labeler.set_params(n_jobs=1)
     frames = fold.conditions["real"].frames[: args.frames]
     expected = labeler.predict(frames)
@@ -76,13 +84,14 @@ def main(argv=None):
         "# Model files: skops and joblib",
         "",
         f"{datetime.now():%Y-%m-%d %H:%M}, {machine()}, load average {load_average()}; "
-        f"`python benchmarks/bench_model_files.py --repeats {args.repeats} --frames {args.frames}`.",
+        f"`python benchmarks/bench_model_files.py --repeats {args.repeats} --frames {args.frames}"
+        f"{' --model M' if args.model else ''}`.",
         "",
-        "The default labeler fitted on fold 0's training people of gait-mcgill "
-        f"({len(labeler.ensemble_.solvers_)} partial solvers and the completion pass), saved with "
+        f"{which} ({len(labeler.ensemble_.solvers_)} partial solvers and the completion pass), saved with "
         "`sklearn_mocap.io.save_model` (skops: zip, deflated; joblib: a pickle) and loaded with `load_model`; "
         f"times are the median of {args.repeats} runs (a save writes the file, reads it back and renames it). "
-        "'same labels': the loaded labeler labels fold 0's first raw clouds exactly as the fitted one.",
+        "'same labels': the labeler loaded from the file labels fold 0's first raw clouds exactly as the one "
+        "saved.",
         "",
         markdown_table(table, digits=2),
         "",

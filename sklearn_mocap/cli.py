@@ -328,21 +328,16 @@ def _label_and_report(labeler, frames, truth, what):
     tic = time.perf_counter()
     labels = labeler.predict(frames)
     seconds = time.perf_counter() - tic
-    # A rate with nothing to count (no marker present, none assigned) is n/a, not 0 or 100 %.
-    report = labeling_report(truth, labels, names, zero_division=np.nan)
-    print(report[["FA #", "FA %", "FO #", "FO %", "recall %"]].round(3).to_string(na_rep="n/a"))
-    fa = false_assignment_rate(truth, labels, zero_division=np.nan)
-    fo = false_occlusion_rate(truth, labels, len(names), zero_division=np.nan)
+    report = labeling_report(truth, labels, names)
+    print(report[["FA #", "FA %", "FO #", "FO %", "recall %"]].round(3).to_string())
+    # No marker present in any frame: there is no recall to speak of (not 100 %).
     recall = present_recall(truth, labels, zero_division=np.nan)
     print(
-        f"\n{what}: FA {_percent(fa, 3)}, FO {_percent(fo, 2)}, recall {_percent(recall, 2)}; "
+        f"\n{what}: FA {false_assignment_rate(truth, labels):.3%}, "
+        f"FO {false_occlusion_rate(truth, labels, len(names)):.2%}, "
+        f"recall {'n/a (no marker present)' if np.isnan(recall) else f'{recall:.2%}'}; "
         f"{len(frames) / max(seconds, 1e-9):,.0f} frames/s."
     )
-
-
-def _percent(rate, decimals):
-    """``'12.34%'``, or ``'n/a'`` for a rate of nothing (NaN)."""
-    return "n/a" if np.isnan(rate) else f"{rate:.{decimals}%}"
 
 
 def _demo(args) -> int:

@@ -382,6 +382,16 @@ def test_evaluate_on_zero_frames_says_there_is_nothing_to_evaluate(models, tmp_p
     assert "nothing to evaluate" in err and "100" not in err
 
 
+def test_evaluate_without_any_marker_present_gives_no_recall(models, tmp_path, capsys):
+    """Finding 8: frames holding no marker of the model have no recall to report (not 100 %)."""
+    ghosts = tmp_path / "ghosts_only.csv"
+    frames = [np.random.default_rng(i).normal(size=(3, 3)) * 500 for i in range(5)]
+    write_table(ghosts, frames, [np.full(3, -1)] * 5, markers=load_model(models["skops"]).model_)
+    assert main(["evaluate", str(models["skops"]), str(ghosts)]) == 0
+    out = capsys.readouterr().out
+    assert "recall n/a (no marker present)" in out and "recall 100" not in out
+
+
 # --- finding 9: what the output format drops is said ------------------------------------------
 
 
