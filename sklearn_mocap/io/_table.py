@@ -149,9 +149,10 @@ def _numbers(table, column, where, integer=False) -> np.ndarray:
     if values.dtype.kind in "iu" or (values.dtype.kind == "f" and not integer):
         return values.to_numpy()
     numeric = pd.to_numeric(values, errors="coerce").to_numpy(dtype=np.float64)
-    bad = np.isnan(numeric) if values.dtype.kind != "f" else np.zeros(len(numeric), dtype=bool)
     if integer:
-        bad |= np.isfinite(numeric) & (numeric != np.round(numeric))
+        bad = ~np.isfinite(numeric) | (numeric != np.round(numeric))
+    else:  # a text column: what does not parse is NaN (infinities are check_frames' to refuse)
+        bad = np.isnan(numeric)
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
         text = str(values.iloc[row])
