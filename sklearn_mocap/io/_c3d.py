@@ -63,6 +63,7 @@ frames and labels alone.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import os
 import re
@@ -75,7 +76,7 @@ from ezc3d import ezc3d as _swig
 
 from ..frames import check_frames, check_labels, check_marker_arrays
 from ..markers import get_marker_model
-from ._capture import Capture, _atomic_target, _check_on_missing, _clouds, _units_scale
+from ._capture import _IGNORE_MISSING, Capture, _atomic_target, _check_on_missing, _clouds, _spell, _units_scale
 
 __all__ = ["C3DReadError", "read_c3d", "write_c3d", "write_labeled_c3d"]
 
@@ -446,7 +447,7 @@ def _read_c3d(path, markers, vertical_axis, on_missing, subject, model_outputs):
             n, ix = next(iter(repeated.items()))
             raise ValueError(
                 f"{path}: marker {n!r} is stored on {len(ix)} trajectories "
-                f"({', '.join(repr(file_labels[i]) for i in ix)}); pass subject= to choose "
+                f"({', '.join(repr(file_labels[i]) for i in ix)}); {_spell('subject=')} to choose "
                 "the subject whose markers to read."
             )
         protected = {ix[0] for ix in hits.values()}
@@ -468,7 +469,7 @@ def _read_c3d(path, markers, vertical_axis, on_missing, subject, model_outputs):
         if len(set(chosen)) != len(chosen):
             dup = next(n for n in chosen if chosen.count(n) > 1)
             raise ValueError(
-                f"{path}: marker {dup!r} is stored on several trajectories; pass subject= "
+                f"{path}: marker {dup!r} is stored on several trajectories; {_spell('subject=')} "
                 "or an explicit marker list."
             )
         if not chosen:
@@ -484,7 +485,7 @@ def _read_c3d(path, markers, vertical_axis, on_missing, subject, model_outputs):
         hint = f"; the file has {', '.join(near)} (names are case-sensitive)" if near else ""
         raise ValueError(
             f"{path}: the file lacks marker(s) {', '.join(missing)} of marker model "
-            f"{model.name!r}{hint} (pass on_missing='ignore' to read it with NaN columns)."
+            f"{model.name!r}{hint} ({_spell(_IGNORE_MISSING)} to read it with NaN columns)."
         )
 
     marker_arrays = np.full((n_frames, model.n_markers, 3), np.nan)
@@ -591,8 +592,9 @@ def write_c3d(
     with residual -1 (what readers take for "missing"); a point exactly at
     ``(0, 0, 0)`` reads back as missing, the zero convention of some writers.
     The file is written to
-    a temporary file in the same folder and moved into place, so an error
-    never leaves a half-written file.
+    a temporary file in the same folder, read back (its frame and point
+    counts checked: ezc3d does not raise on a full disk) and moved into place,
+    so an error raises :class:`OSError` and never leaves a half-written file.
 
     Parameters
     ----------
@@ -675,8 +677,46 @@ def write_c3d(
     }
     c3d.add_parameter("MANUFACTURER", "SOFTWARE", ["sklearn-mocap"])
     target = Path(os.fspath(path))
-    with _atomic_target(target, suffix=".c3d") as tmp:
+    check = functools.partial(_check_written_c3d, n_frames=n_frames, n_points=n_traj, target=target)
+    with _atomic_target(target, suffix=".c3d", verify=check) as tmp:
         c3d.write(str(tmp))
+
+
+def _check_written_c3d(path, n_frames, n_points, target, n_analog_samples=None):
+    """Raise :class:`OSError` unless the C3D file at ``path`` holds ``n_frames`` frames of ``n_points`` points.
+
+    ``n_analog_samples``, where given, is the number of analog samples per
+    channel the file must hold too (a labeled copy keeps the input's analogs).
+
+    ezc3d's ``write`` does not raise on an I/O error (a full disk): it leaves
+    a file cut short. The sizes are checked first, in Python, because ezc3d
+    crashes on a file cut inside its parameter section; then ezc3d reads it
+    back. Every C3D writer calls this on its temporary file, through
+    ``_atomic_target(..., verify=...)``.
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    try:
+        raw = _check_structure(path, size)
+        _check_data_size(path, size, raw, n_frames, raw["float"])
+        data = ezc3d.c3d(str(path))["data"]
+        points = data["points"]
+    except (C3DReadError, OSError, RuntimeError, ValueError) as exc:
+        raise OSError(
+            f"Cannot write {target}: the file written is incomplete (is the disk full?): "
+            f"{str(exc).removeprefix(f'{path}: ').rstrip('.')}; nothing was changed."
+        ) from None
+    if points.shape[1:] != (n_points, n_frames):
+        raise OSError(
+            f"Cannot write {target}: the file written reads back with {points.shape[2]} frames of "
+            f"{points.shape[1]} points instead of {n_frames} of {n_points} (is the disk full?); "
+            "nothing was changed."
+        )
+    if n_analog_samples is not None and data["analogs"].shape[2] != n_analog_samples:
+        raise OSError(
+            f"Cannot write {target}: the file written reads back with {data['analogs'].shape[2]} analog "
+            f"samples instead of {n_analog_samples} (is the disk full?); nothing was changed."
+        )
 
 
 # ---------------------------------------------------------------------------
@@ -822,20 +862,6 @@ def _write_like(c3d, path, names, descriptions, points, residuals, masks):
     new.write(str(path), _swig.WriteOptions())
 
 
-def _check_written_c3d(path, n_points, n_frames, n_analog_samples):
-    """Read a written C3D file back and check its point, frame and analog counts.
-
-    Raises ``OSError`` naming the file when they differ from what was written.
-    """
-    back = ezc3d.c3d(str(path))
-    got = (back["data"]["points"].shape[1], back["data"]["points"].shape[2], back["data"]["analogs"].shape[2])
-    if got != (n_points, n_frames, n_analog_samples):
-        raise OSError(
-            f"{path}: the written C3D file reads back with {got[0]} points, {got[1]} frames and "
-            f"{got[2]} analog samples instead of {n_points}, {n_frames} and {n_analog_samples}."
-        )
-
-
 def write_labeled_c3d(
     path,
     source,
@@ -845,6 +871,7 @@ def write_labeled_c3d(
     rename_unlabeled=False,
     subject=None,
     model_outputs=(),
+    overwrite=False,
 ):
     """Write a C3D file back with new labels: only what labeling changes differs.
 
@@ -897,12 +924,17 @@ def write_labeled_c3d(
     subject, model_outputs
         As for :func:`read_c3d`, to read ``source`` as it was read for
         labeling.
+    overwrite : bool, default=False
+        Allow ``path`` to be the input file itself. Off by default so that a
+        slip of the output name cannot replace a capture; when on, the input
+        is read whole before the labeled copy replaces it atomically.
 
     Raises
     ------
     ValueError
         If ``labels`` do not fit the file's raw clouds, a ``Capture`` is not
-        the file's current content, or ``path`` is the input file.
+        the file's current content, or ``path`` is the input file and
+        ``overwrite`` is off.
 
     Examples
     --------
@@ -942,11 +974,19 @@ def write_labeled_c3d(
         )
     labels = check_labels(labels, capture.frames, model.n_markers, marker_names=model.names)
     target = Path(os.fspath(path))
-    if target.exists() and os.path.samefile(target, source_path):
-        raise ValueError(f"{target}: is the input file; write the labeled copy to another file.")
+    if not overwrite and target.exists() and os.path.samefile(target, source_path):
+        raise ValueError(
+            f"{target}: is the input file; write the labeled copy to another file (or pass overwrite=True)."
+        )
     names, descriptions, points, residuals, masks = _relabeled_data(
         c3d, capture, physical, marker_of, labels, model, rename_unlabeled
     )
-    with _atomic_target(target, suffix=".c3d") as tmp:
+    check = functools.partial(
+        _check_written_c3d,
+        n_frames=points.shape[2],
+        n_points=len(names),
+        target=target,
+        n_analog_samples=c3d["data"]["analogs"].shape[2],
+    )
+    with _atomic_target(target, suffix=".c3d", verify=check) as tmp:
         _write_like(c3d, tmp, names, descriptions, points, residuals, masks)
-        _check_written_c3d(tmp, len(names), points.shape[2], c3d["data"]["analogs"].shape[2])
