@@ -115,14 +115,22 @@ def test_label_reports_a_c3d_write_cut_short(models, capture_file, tmp_path, cap
     """Finding 1, the command line: ezc3d leaves a short file without raising; ``label`` says so, exits 1."""
     import ezc3d
 
-    write = ezc3d.c3d.write
+    from sklearn_mocap.io import _c3d
 
-    def write_then_lose_the_end(self, path, *args, **kwargs):
-        write(self, path, *args, **kwargs)
-        with open(path, "r+b") as fh:  # what a full disk leaves
-            fh.truncate(os.path.getsize(path) // 2)
+    def losing_the_end(write, path_at):
+        """``write`` followed by what a full disk leaves: the file cut to half its size."""
 
-    monkeypatch.setattr(ezc3d.c3d, "write", write_then_lose_the_end)
+        def write_then_lose_the_end(*args, **kwargs):
+            write(*args, **kwargs)
+            path = args[path_at]
+            with open(path, "r+b") as fh:
+                fh.truncate(os.path.getsize(path) // 2)
+
+        return write_then_lose_the_end
+
+    # A C3D labeled from a C3D is the input written back (_write_like); other C3D output is ezc3d's write.
+    monkeypatch.setattr(ezc3d.c3d, "write", losing_the_end(ezc3d.c3d.write, path_at=1))
+    monkeypatch.setattr(_c3d, "_write_like", losing_the_end(_c3d._write_like, path_at=1))
     out = tmp_path / "labeled.c3d"
     out.write_bytes(b"older result")
     assert main(["label", str(models["skops"]), str(capture_file), "-o", str(out)]) == 1
