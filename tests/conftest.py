@@ -54,3 +54,16 @@ def gait_mcgill():
             f"{GAIT_MCGILL_ENV} or place them at ../shared/data/gait-mcgill"
         )
     return path
+
+
+@pytest.fixture(scope="session")
+def gait_gea():
+    """Path of the second lab's gait captures; skips the test where they are absent."""
+    from sklearn_mocap.datasets import GAIT_GEA_ENV, gait_gea_path
+
+    path = gait_gea_path()
+    if path is None:
+        if os.environ.get("SKLEARN_MOCAP_REQUIRE_DATA"):
+            pytest.fail(f"SKLEARN_MOCAP_REQUIRE_DATA is set but the captures are missing ({GAIT_GEA_ENV})")
+        pytest.skip(f"gait-gea captures not found: set {GAIT_GEA_ENV} or place them at ../shared/data/gait-gea")
+    return path
