@@ -12,7 +12,10 @@ Runs, one process each, and writes into ``benchmarks/results/``:
    (``peers.md``), 300 complete frames per fold and simulated condition, 800
    raw clouds per fold;
 3. ``bench_speed.py``: labeling frames/s on 1 and 2 cores, fit time against
-   training frames and markers, peak memory (``speed.md``).
+   training frames and markers, peak memory (``speed.md``);
+4. ``bench_crosslab.py``: fitted on one lab, tested on the other (gait-mcgill
+   and gait-gea, both directions), our labeler and the peers on the same
+   frames (``crosslab.md``).
 
 The fitted labelers are shared between the steps through a cache folder of
 this run only (``fitted.py``), so every fit time reported was measured in
@@ -44,6 +47,7 @@ STEPS = {
     "paper": ("bench_paper.py", [], ["--quick"]),
     "peers": ("bench_peers.py", ["--max-frames", "300", "--max-real-frames", "800"], ["--quick"]),
     "speed": ("bench_speed.py", [], ["--quick"]),
+    "crosslab": ("bench_crosslab.py", [], ["--quick"]),
 }
 
 
