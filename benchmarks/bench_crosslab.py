@@ -244,8 +244,11 @@ def wrong_label_rows(direction, condition, test, predicted):
     return rows
 
 
-def run_direction(direction, index, labs, args):
-    """Fit on one lab, label the other's frozen frames with every method; the rows of every table."""
+def run_direction(direction, index, labs, args, progress=None):
+    """Fit on one lab, label the other's frozen frames with every method; the rows of every table.
+
+    ``progress(scores, frames, wrong)``, if given, gets the rows so far after every condition.
+    """
     train_name, test_name = DIRECTIONS[direction]
     (train, _), (test, test_root) = labs[train_name], labs[test_name]
     print(f"[{direction}] fitting on {train_name} ({len(train.subjects)} people)", flush=True)
@@ -264,9 +267,11 @@ def run_direction(direction, index, labs, args):
             row = next(r for r in scores[::-1] if r["scope"] == "pooled")
             print(f"  {name:>9} {method:>24}: FA {row['FA %']:.2f} % recall {row['recall %']:.1f} % "
                   f"{row['frames/s']:.0f} frames/s", flush=True)
-    for row in scores:
-        row["fit s"] = fit_seconds[row["method"]]
-        row["train frames"] = fit_seconds["train frames"]
+        for row in scores:
+            row["fit s"] = fit_seconds[row["method"]]
+            row["train frames"] = fit_seconds["train frames"]
+        if progress is not None:
+            progress(scores, frames, wrong)
     return scores, frames, wrong
 
 
@@ -379,8 +384,10 @@ def per_marker_section(scores):
         table = {}
         for condition in CONDITIONS:
             c = sub[sub.condition == condition].set_index("key")
-            table[condition] = [f"{r:.1f} ({int(w)})" for r, w in zip(c["recall %"], c["wrong"])]
-        table = pd.DataFrame(table, index=sub[sub.condition == "real"]["key"].values).rename_axis("marker")
+            if len(c):
+                table[condition] = pd.Series([f"{r:.1f} ({int(w)})" for r, w in zip(c["recall %"], c["wrong"])],
+                                             index=c.index)
+        table = pd.DataFrame(table).loc[list(dict.fromkeys(sub.key))].rename_axis("marker")
         lines += [f"### {direction}", "", markdown_table(table, index=True), ""]
     return lines
 
@@ -450,16 +457,24 @@ def main(argv=None):
     command = " ".join(["python benchmarks/bench_crosslab.py", *(sys.argv[1:] if argv is None else argv)])
     started, load_before, tic = datetime.now(), load_average(), time.perf_counter()
     labs = {name: load_lab(name) for name in ("gait-mcgill", "gait-gea")}
-    scores, frames, wrong = [], [], []
+    done = {"scores": [], "frames": [], "wrong": []}
+
+    def report(scores=(), frames=(), wrong=()):
+        """Write the result files with every finished direction and the running one's rows so far."""
+        elapsed = time.perf_counter() - tic
+        run = {"run started": f"{started:%Y-%m-%d %H:%M}", "load before": load_before,
+               "load after": load_average(), "run minutes": elapsed / 60, "command": command}
+        return write_report(args, labs, [dict(r) for r in done["scores"] + list(scores)],
+                            done["frames"] + list(frames), done["wrong"] + list(wrong), run)
+
     for index, direction in enumerate(DIRECTIONS):
         if direction in args.directions:
-            s, f, w = run_direction(direction, index, labs, args)
-            scores, frames, wrong = scores + s, frames + f, wrong + w
-    elapsed = time.perf_counter() - tic
-    run = {"run started": f"{started:%Y-%m-%d %H:%M}", "load before": load_before, "load after": load_average(),
-           "run minutes": elapsed / 60, "command": command}
-    stem = write_report(args, labs, scores, frames, wrong, run)
-    print(f"wrote {stem}.md ({elapsed / 60:.1f} min)")
+            s, f, w = run_direction(direction, index, labs, args, progress=report)
+            done["scores"] += s
+            done["frames"] += f
+            done["wrong"] += w
+    stem = report()
+    print(f"wrote {stem}.md ({(time.perf_counter() - tic) / 60:.1f} min)")
 
 
 if __name__ == "__main__":
