@@ -58,7 +58,9 @@ diagnosis, written by hand from the numbers) at its end.
 from __future__ import annotations
 
 import argparse
+import fcntl
 import sys
+import tempfile
 import time
 from datetime import datetime
 from pathlib import Path
@@ -290,9 +292,18 @@ def _merge(path: Path, rows: list, directions) -> pd.DataFrame:
 
 
 def write_report(args, labs, scores, frames, wrong, run):
-    """Merge this run's rows into ``crosslab.csv``, ``.frames.csv``, ``.wrong.csv``; write ``crosslab.md``."""
+    """Merge this run's rows into ``crosslab.csv``, ``.frames.csv``, ``.wrong.csv``; write ``crosslab.md``.
+
+    Under a lock file, so that two runs of different directions side by side keep each other's rows.
+    """
     stem = args.output / args.name
     args.output.mkdir(parents=True, exist_ok=True)
+    with open(Path(tempfile.gettempdir()) / f"sklearn_mocap_{args.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        return _write_report(args, labs, scores, frames, wrong, run, stem)
+
+
+def _write_report(args, labs, scores, frames, wrong, run, stem):
     for row in scores:
         row.update(run)
     scores = _merge(Path(f"{stem}.csv"), scores, args.directions)
