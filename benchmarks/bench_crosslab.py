@@ -51,7 +51,7 @@ points, time, right and wrong labels) and ``crosslab.wrong.csv`` (ours, every
 wrong label on raw clouds); ``--quick`` writes ``crosslab-quick.*``. A run of
 some ``--directions`` replaces their rows in these files and keeps the other
 direction's, so the two directions can run as two processes side by side;
-``crosslab.md`` is rebuilt from the files, with ``crosslab.notes.md`` (the
+``crosslab.md`` is rebuilt from the files (``--report-only``: only that), with ``crosslab.notes.md`` (the
 diagnosis, written by hand from the numbers) at its end.
 """
 
@@ -312,6 +312,9 @@ def _write_report(args, labs, scores, frames, wrong, run, stem):
     pooled = scores[scores.scope == "pooled"]
     runs = pooled.drop_duplicates("direction")
 
+    # The frames per condition of the runs in the files (``--frames`` of a run).
+    n_test = " or ".join(str(n) for n in sorted(set(pooled["frames"].astype(int)))) if len(pooled) else args.frames
+
     def train_frames(direction):
         run = runs[runs.direction == direction]
         if not len(run):
@@ -336,8 +339,8 @@ def _write_report(args, labs, scores, frames, wrong, run, stem):
         "person (at 100-150 Hz consecutive frames are near copies).",
         f"- `{OURS}`: a default `MarkerLabeler(random_state=0)` (fitted.py's cache), given the training frames' model "
         "markers and, labeled -1, their other recorded points (hard negatives). The peers get the model markers only.",
-        f"- Test frames, per direction, seed {args.seed}: {args.frames} complete frames sampled from all of the test "
-        f"lab's walking frames (without replacement) for every simulated condition, {args.frames} frames sampled "
+        f"- Test frames, per direction, seed {args.seed}: {n_test} complete frames sampled from all of the test "
+        f"lab's walking frames (without replacement) for every simulated condition, {n_test} frames sampled "
         "likewise for `real`. `o0`: the 15 markers; `o4`: 4 removed at random; `o4-near3`: and 3 ghosts, each a "
         "copy of a random point moved 100 mm in a random direction (`add_ghosts(mode='near', scale=100)`); every "
         "simulated frame turned about the vertical axis and moved; `real`: the raw clouds as recorded. Points "
@@ -453,6 +456,8 @@ def main(argv=None):
                         help="skip ours' second pass, every frame labeled alone")
     parser.add_argument("--train-step", type=int, default=1,
                         help="fit on every n-th training frame (all people; consecutive frames are near copies)")
+    parser.add_argument("--report-only", action="store_true",
+                        help="run nothing: rebuild crosslab.md from the result files (and crosslab.notes.md)")
     parser.add_argument("--quick", action="store_true", help="60 frames, two peers, fitted on every 8th frame")
     parser.add_argument("--output", type=Path, default=HERE / "results")
     parser.add_argument("--name", default=None, help="file stem of the results (default: crosslab, crosslab-quick)")
@@ -478,6 +483,8 @@ def main(argv=None):
         return write_report(args, labs, [dict(r) for r in done["scores"] + list(scores)],
                             done["frames"] + list(frames), done["wrong"] + list(wrong), run)
 
+    if args.report_only:
+        args.directions = []
     for index, direction in enumerate(DIRECTIONS):
         if direction in args.directions:
             s, f, w = run_direction(direction, index, labs, args, progress=report)
