@@ -352,6 +352,10 @@ def _write_report(args, labs, scores, frames, wrong, run, stem):
         f"{WARM_UP_FRAMES} frames. Ours also labels every frame alone (`predict([frame])`): median, 99th percentile "
         "and slowest frame, and `frames/s alone` = frames / sum of those times.",
         "",
+        "## Methods",
+        "",
+        *(f"- `{m}`: {DESCRIPTIONS.get(m, m)}" for m in dict.fromkeys(pooled.method)),
+        "",
         "## Pooled",
         "",
     ]
