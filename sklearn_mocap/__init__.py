@@ -13,12 +13,14 @@ in :mod:`sklearn_mocap.frames`.
 from .ensemble import PartialSolverEnsembleSearch
 from .labeler import MarkerLabeler
 from .markers import HELEN_HAYES, MarkerModel, get_marker_model
+from .sanity import CaptureMismatchWarning
 from .solver import PartialSolver
 from .verifier import GeometricAdaBoostVerifier
 
 __version__ = "0.1.0.dev0"
 
 __all__ = [
+    "CaptureMismatchWarning",
     "HELEN_HAYES",
     "GeometricAdaBoostVerifier",
     "MarkerLabeler",

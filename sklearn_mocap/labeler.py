@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numbers
 import time
+import warnings
 
 import numpy as np
 from joblib import effective_n_jobs
@@ -26,12 +27,14 @@ from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
 from sklearn.utils.parallel import Parallel, delayed
 from sklearn.utils.validation import check_is_fitted
 
+from ._bounds import body_radius, prune_frames, restore_labels
 from .ensemble import GeneticSearch, GreedyBottomUp, GreedyTopDown, PartialSolverEnsembleSearch
 from .ensemble._integration import resolve_proposals
 from .ensemble._strategies import STRATEGIES
 from .frames import check_frames, check_labels, frames_to_csr, frames_to_markers
 from .markers import MarkerModel, get_marker_model
 from .metrics import labeling_score
+from .sanity import CaptureMismatchWarning, check_capture, learn_profile
 from .solver import PartialSolver
 from .utils._persistence import ParametersAddedLaterMixin
 from .verifier import GeometricAdaBoostVerifier
@@ -95,8 +98,14 @@ _COMPLETION_RELAXED_OUTLIER_MARGIN = 0.10
 #: (``PartialSolver.occlusion_tie_break_margin``): the most typical wins when the runner-up
 #: scores 15 % more (chosen on the peers' 4-occlusion frames of new people, see the class docstring).
 _COMPLETION_OCCLUSION_TIE_BREAK = 0.15
-#: MarkerLabeler parameters newer than its first saved models, with the behaviour those had.
-_PARAMETERS_ADDED_LATER = {"completion_mode": "fixed"}
+#: The default of ``max_points``: above the largest raw cloud of gait-mcgill and gait-gea
+#: (every real frame is searched whole) and small enough that a frame's search stays cheap.
+_MAX_POINTS = 128
+#: MarkerLabeler parameters newer than its first saved models, with the behaviour those had
+#: (a bound on a frame's points changes no frame of the size those were measured on).
+_PARAMETERS_ADDED_LATER = {"completion_mode": "fixed", "max_points": _MAX_POINTS, "capture_checks": "off"}
+#: The values of ``capture_checks``.
+_CAPTURE_CHECKS = ("drop", "warn", "off")
 #: The values of ``completion_mode`` (the command line offers the same).
 _COMPLETION_MODES = ("merge", "fixed", "alone")
 
@@ -380,6 +389,22 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         that it learns to reject the wrong labelings they offer on real
         captures. Training frames without such points, or ``False``: the
         mining sees the markers and simulated ghosts only.
+    max_points : int or None, default=128
+        The most points of a frame that labeling searches, so that a frame's
+        time and memory are bounded whatever it holds. A frame with more is
+        searched over the ``max_points`` points nearest the centre of its
+        densest body-sized region, and its other points come back unlabeled.
+        The default is above the raw clouds of real gait captures (full-body
+        and foot marker sets among them), which are searched whole. ``None``:
+        no bound.
+    capture_checks : {'drop', 'warn', 'off'}, default='drop'
+        Whether ``predict`` checks that a batch of frames looks like the
+        training frames (vertical axis, units, body size; see
+        :meth:`check_capture`): ``'drop'`` warns with a
+        :class:`~sklearn_mocap.sanity.CaptureMismatchWarning` and leaves the
+        batch's labels out where a check fails (rather than confidently
+        wrong), ``'warn'`` warns and keeps them, ``'off'`` does not check. The
+        checks read the whole batch, so a batch of a few frames is not checked.
     random_state : int, RandomState instance or None, default=None
     n_jobs : int or None, default=None
         Parallel candidate evaluation in ``fit``, the completion solver and
@@ -413,6 +438,13 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         ``completion_``, which has seen more people.
     n_features_in_ : int
         ``3 * n_markers``: the width of the table ``transform`` returns.
+    body_radius_ : float or None
+        The body's size in the training frames (median over frames of the
+        model markers' largest distance from their centroid): the size of
+        the region ``max_points`` keeps points around.
+    capture_profile_ : CaptureProfile
+        The training frames' geometry the capture checks compare with
+        (:class:`~sklearn_mocap.sanity.CaptureProfile`).
     fit_seconds_ : float
 
     Examples
@@ -443,6 +475,8 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         "verifier": [None, HasMethods(["fit", "predict"])],
         "completion_solver": [None, HasMethods(["fit", "complete"])],
         "clutter_negatives": ["boolean"],
+        "max_points": [None, Interval(numbers.Integral, 1, None, closed="left")],
+        "capture_checks": [StrOptions(set(_CAPTURE_CHECKS))],
         "random_state": ["random_state"],
         "n_jobs": [None, numbers.Integral],
         "verbose": ["verbose"],
@@ -461,6 +495,8 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         verifier=None,
         completion_solver=None,
         clutter_negatives=True,
+        max_points=_MAX_POINTS,
+        capture_checks="drop",
         random_state=None,
         n_jobs=None,
         verbose=0,
@@ -476,6 +512,8 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         self.verifier = verifier
         self.completion_solver = completion_solver
         self.clutter_negatives = clutter_negatives
+        self.max_points = max_points
+        self.capture_checks = capture_checks
         self.random_state = random_state
         self.n_jobs = n_jobs
         self.verbose = verbose
@@ -510,6 +548,8 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         rng = check_random_state(self.random_state)
         ensemble_seed, completion_seed = rng.randint(np.iinfo(np.int32).max, size=2)
         self.model_ = model
+        self.body_radius_ = body_radius(arrays)
+        self.capture_profile_ = learn_profile(frames, arrays, model.axis, groups)
         strategy = _budgeted_strategy(self.strategy) if isinstance(self.strategy, str) else self.strategy
         self.ensemble_ = PartialSolverEnsembleSearch(
             verifier=self.verifier,
@@ -577,12 +617,17 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(total > 0, right / np.maximum(total, 1), np.nan)
 
-    def _label(self, X, evidence=True):
-        """Labels, and with ``evidence`` their evidence (see :func:`_label_chunk`), of every frame of ``X``."""
+    def _label(self, X, evidence=True, checks=True):
+        """Labels, and with ``evidence`` their evidence (see :func:`_label_chunk`), of every frame of ``X``.
+
+        With ``checks``, the capture checks of ``capture_checks`` run on the batch.
+        """
         check_is_fitted(self)
-        frames = check_frames(X)
-        if not frames:
+        given = check_frames(X)
+        if not given:
             return [], [], [], []
+        # A frame of more than max_points points is searched over the points most likely to be the body's.
+        frames, kept = prune_frames(given, self.max_points, getattr(self, "body_radius_", None))
         chunks = [frames[i : i + _CHUNK_FRAMES] for i in range(0, len(frames), _CHUNK_FRAMES)]
         # complete=False on a fitted labeler labels with the ensemble alone (the paper's method).
         completion = self.completion_ if self.complete else None
@@ -593,10 +638,56 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
                 delayed(_label_chunk)(self.ensemble_, completion, chunk, self.completion_mode, evidence)
                 for chunk in chunks
             )
-        # Without evidence, a pass alone returns labels only (None for the rest).
-        return tuple(
-            None if outputs[0][k] is None else [row for out in outputs for row in out[k]] for k in range(4)
-        )
+        # Without evidence, a pass alone returns labels only (None for the rest). Points not searched: unlabeled.
+        sizes = [len(frame) for frame in given]
+        fills = (-1, 0, np.nan, 0)
+        out = [
+            None if outputs[0][k] is None
+            else restore_labels([row for chunk in outputs for row in chunk[k]], kept, sizes, fill)
+            for k, fill in zip(range(4), fills)
+        ]
+        if checks and self._screen(given, out[0]):
+            out = [None if rows is None else [np.full_like(r, fill) for r in rows] for rows, fill in zip(out, fills)]
+        return tuple(out)
+
+    def _screen(self, frames, labels):
+        """Warn where the frames do not look like the training frames; ``True`` when their labels must go."""
+        if self.capture_checks == "off" or getattr(self, "capture_profile_", None) is None:
+            return False
+        report = self.check_capture(frames, labels)
+        if report.ok:
+            return False
+        action = "their labels are left out" if self.capture_checks == "drop" else "their labels are kept"
+        warnings.warn(f"{report} ({action}; capture_checks='{self.capture_checks}')", CaptureMismatchWarning,
+                      stacklevel=4)
+        return self.capture_checks == "drop"
+
+    def check_capture(self, X, labels=None):
+        """How frames compare with the training frames: vertical axis, units and body size.
+
+        Batch-level (medians over the frames, so that ghosts and occlusions
+        of single frames do not decide); handedness is not checked (see
+        :mod:`sklearn_mocap.sanity`).
+
+        Parameters
+        ----------
+        X : list of array-like of shape (n_points, 3) or padded 3-D array
+        labels : list of ndarray of shape (n_points,), optional
+            Their labels (from :meth:`predict`); without them the frames are
+            labeled first, with the checks off.
+
+        Returns
+        -------
+        report : CaptureReport
+            Its ``problems`` name what does not look like the training
+            frames (empty when all is well); ``str(report)`` says it in one line.
+        """
+        check_is_fitted(self)
+        frames = check_frames(X)
+        if labels is None:
+            labels = self._label(frames, evidence=False, checks=False)[0]
+        arrays, _ = frames_to_markers(frames, labels, self.model_.n_markers)
+        return check_capture(self.capture_profile_, frames, arrays)
 
     def predict(self, X):
         """Label every point of every frame.

@@ -1,0 +1,224 @@
+"""Sanity checks at labeling time: does a capture look like the frames the labeler was trained on?
+
+A labeler trained on one lab's coordinates labels whatever it is given. A
+capture whose vertical axis is another one, whose coordinates are in other
+units, or whose body is of a size far outside the training people's gets
+no labels or confidently wrong ones. :class:`CaptureProfile` holds what
+``MarkerLabeler.fit`` learns of its training frames, and
+:func:`check_capture` compares a batch of frames with it (robust
+batch-level statistics: medians over frames, so that ghosts and occlusions
+of single frames do not decide), returning a :class:`CaptureReport`.
+
+Handedness is not checked: a mirrored capture is a mirror-image body, which
+the labeler labels as its mirror image (every left/right pair swapped),
+and nothing in the lower-body markers tells the two apart. The placement
+asymmetries of thigh and tibia markers have no sign common to the people
+of a lab (see the user guide), so a mirrored capture gets no warning.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["CaptureMismatchWarning", "CaptureProfile", "CaptureReport", "check_capture", "learn_profile"]
+
+#: Fewest frames of four points or more for a verdict on a batch (one frame's spread says little).
+MIN_FRAMES = 10
+#: Fewest labeled markers of a frame that measures the body's size.
+MIN_LABELED = 5
+#: The capture's extent may differ from the training's by this factor either way before its
+#: units are in doubt (a cloud of the model's markers only against one with the lab's other markers).
+UNITS_FACTOR = 3.0
+#: A body's size may lie this factor outside the training people's range before it is in doubt.
+SIZE_FACTOR = 1.25
+
+
+class CaptureMismatchWarning(UserWarning):
+    """A capture does not look like the training frames (axis, units or body size): its labels are in doubt."""
+
+
+@dataclass(frozen=True)
+class CaptureProfile:
+    """What a labeler learns in ``fit`` of its training frames' geometry.
+
+    Attributes
+    ----------
+    vertical_axis : int
+        The model's vertical axis.
+    vertical_ratio : float
+        Median over training frames of the vertical spread of a frame's
+        points over its largest horizontal spread (spread: the range between
+        the 5th and the 95th percentile).
+    cloud_extent, marker_extent : float
+        Median over training frames of the points' median distance from
+        their coordinate-wise median: of the frames as given, and of their
+        model markers only.
+    pair_distance : ndarray of shape (n_markers, n_markers)
+        Median over training frames of every pair of markers' distance.
+    size_range : tuple of float
+        The smallest and largest body size of a training person (of a
+        frame, without groups), relative to ``pair_distance`` (see
+        :func:`body_sizes`).
+    """
+
+    vertical_axis: int
+    vertical_ratio: float
+    cloud_extent: float
+    marker_extent: float
+    pair_distance: np.ndarray = field(repr=False)
+    size_range: tuple
+
+
+@dataclass(frozen=True)
+class CaptureReport:
+    """How a batch of frames compares with a labeler's training frames.
+
+    Attributes
+    ----------
+    n_frames : int
+        Frames with four points or more (those the statistics read).
+    spread : ndarray of shape (3,) or None
+        Median per-axis spread of the frames' points (``None``: too few frames).
+    extent_ratio : float or None
+        The frames' extent over the training frames' (see :class:`CaptureProfile`).
+    body_size : float or None
+        The labeled bodies' size relative to the training's median (from the
+        frames with at least ``MIN_LABELED`` labels; ``None``: too few).
+    problems : tuple of str
+        What does not look like the training frames, one sentence each.
+    """
+
+    n_frames: int
+    spread: np.ndarray | None
+    extent_ratio: float | None
+    body_size: float | None
+    problems: tuple = ()
+
+    @property
+    def ok(self) -> bool:
+        """``True`` when no check failed (also when there were too few frames to check)."""
+        return not self.problems
+
+    def __str__(self):
+        if self.spread is None:
+            return f"capture check: too few frames ({self.n_frames} with 4 points or more) to check"
+        size = "not measured" if self.body_size is None else f"{self.body_size:.2f} of the training's"
+        head = f"capture check on {self.n_frames} frames: extent {self.extent_ratio:.3g} of the training's, body size {size}"
+        return head + ("; " + "; ".join(self.problems) if self.problems else "; looks like the training frames")
+
+
+def _spreads(frames):
+    """Per frame of four points or more, the 5th-95th percentile range of each axis, and the frame's extent."""
+    spread, extent = [], []
+    for frame in frames:
+        if len(frame) >= 4:
+            low, high = np.percentile(frame, [5, 95], axis=0)
+            spread.append(high - low)
+            extent.append(np.median(np.linalg.norm(frame - np.median(frame, axis=0), axis=1)))
+    return np.reshape(spread, (-1, 3)), np.asarray(extent)
+
+
+def _vertical_ratio(spread, axis):
+    horizontal = np.delete(spread, axis, axis=-1).max(axis=-1)
+    return spread[..., axis] / np.maximum(horizontal, np.finfo(float).tiny)
+
+
+def _pair_distances(marker_arrays):
+    diff = marker_arrays[:, :, None, :] - marker_arrays[:, None, :, :]
+    return np.linalg.norm(diff, axis=3)
+
+
+def body_sizes(marker_arrays, pair_distance):
+    """Per frame, the median over its present marker pairs of their distance over ``pair_distance``.
+
+    NaN for a frame with fewer than ``MIN_LABELED`` markers.
+    """
+    arrays = np.asarray(marker_arrays, dtype=float)
+    present = ~np.isnan(arrays).any(axis=2)
+    sizes = np.full(len(arrays), np.nan)
+    upper = np.triu(np.ones(arrays.shape[1], dtype=bool), 1)
+    for i in np.flatnonzero(present.sum(axis=1) >= MIN_LABELED):
+        d = _pair_distances(arrays[i : i + 1])[0]
+        use = upper & present[i][:, None] & present[i][None, :] & (pair_distance > 0)
+        sizes[i] = np.median(d[use] / pair_distance[use])
+    return sizes
+
+
+def learn_profile(frames, marker_arrays, vertical_axis, groups=None):
+    """The :class:`CaptureProfile` of training frames (``frames`` as given, their model markers in ``marker_arrays``)."""
+    arrays = np.asarray(marker_arrays, dtype=float)
+    spread, extent = _spreads(frames)
+    markers_only = [a[~np.isnan(a).any(axis=1)] for a in arrays]
+    _, marker_extent = _spreads(markers_only)
+    with np.errstate(invalid="ignore"):
+        # Frames one at a time: a batch's pairwise table would hold n_frames * n_markers**2 values.
+        pair = np.nanmedian(np.stack([_pair_distances(arrays[i : i + 1])[0] for i in range(len(arrays))]), axis=0)
+    pair = np.nan_to_num(pair)
+    sizes = body_sizes(arrays, pair)
+    groups = np.arange(len(arrays)) if groups is None else np.asarray(groups)
+    per_person = [np.nanmedian(sizes[groups == g]) for g in np.unique(groups) if np.isfinite(sizes[groups == g]).any()]
+    return CaptureProfile(
+        vertical_axis=int(vertical_axis),
+        vertical_ratio=float(np.median(_vertical_ratio(spread, vertical_axis))) if len(spread) else np.nan,
+        cloud_extent=float(np.median(extent)) if len(extent) else np.nan,
+        marker_extent=float(np.median(marker_extent)) if len(marker_extent) else np.nan,
+        pair_distance=pair,
+        size_range=(float(min(per_person)), float(max(per_person))) if per_person else (np.nan, np.nan),
+    )
+
+
+def _units_hint(ratio):
+    for factor, what in [(1e-3, "metres read as millimetres"), (1e-1, "centimetres read as millimetres"),
+                         (1 / 25.4, "inches read as millimetres"), (1e3, "micrometres, or millimetres read as metres")]:
+        if abs(np.log(ratio / factor)) < np.log(2):
+            return f" (about {factor:g}: {what}?)"
+    return ""
+
+
+def check_capture(profile, frames, marker_arrays=None):
+    """Compare a batch of frames with a labeler's training frames.
+
+    Parameters
+    ----------
+    profile : CaptureProfile
+        The labeler's ``capture_profile_``.
+    frames : list of ndarray of shape (n_points, 3)
+        The frames as given to the labeler.
+    marker_arrays : ndarray of shape (n_frames, n_markers, 3), optional
+        The markers the labeler labeled in them (NaN where none): with
+        them, the bodies' size is checked too.
+
+    Returns
+    -------
+    report : CaptureReport
+    """
+    spread, extent = _spreads(frames)
+    if len(spread) < MIN_FRAMES:
+        return CaptureReport(len(spread), None, None, None)
+    problems = []
+    axis = profile.vertical_axis
+    median_spread = np.median(spread, axis=0)
+    if _vertical_ratio(median_spread, axis) < 1 <= profile.vertical_ratio:
+        widest = "xyz"[int(np.argmax(median_spread))]
+        problems.append(
+            f"vertical axis: the frames spread most along {widest}, while the training frames' vertical axis "
+            f"{'xyz'[axis]} spreads most (label with vertical_axis='{widest}' or rotate the capture)"
+        )
+    ratio = float(np.median(extent)) / profile.cloud_extent
+    low, high = profile.marker_extent / profile.cloud_extent / UNITS_FACTOR, UNITS_FACTOR
+    if not low <= ratio <= high:
+        problems.append(f"units: the frames are {ratio:.3g} times the size of the training frames{_units_hint(ratio)}")
+    size = None
+    if marker_arrays is not None:
+        sizes = body_sizes(marker_arrays, profile.pair_distance)
+        if np.isfinite(sizes).sum() >= MIN_FRAMES:
+            size = float(np.nanmedian(sizes))
+            smallest, largest = profile.size_range
+            if not smallest / SIZE_FACTOR <= size <= largest * SIZE_FACTOR:
+                problems.append(
+                    f"body size: the labeled bodies are {size:.2f} times the training's median, outside the "
+                    f"training people's {smallest:.2f}-{largest:.2f} by more than a factor {SIZE_FACTOR}"
+                )
+    return CaptureReport(len(spread), median_spread, ratio, size, tuple(problems))
