@@ -18,6 +18,7 @@
 
     python benchmarks/bench_bounds.py            # fold 0's labeler (cached by fitted.py)
     python benchmarks/bench_bounds.py --quick    # a small labeler, fewer frames: a smoke run
+    python benchmarks/bench_bounds.py --labeler model.joblib   # any saved labeler
 
 Results: ``benchmarks/results/bounds.md`` (``--quick``: ``bounds-quick.md``).
 """
@@ -33,6 +34,7 @@ import time
 from datetime import datetime
 from pathlib import Path
 
+import joblib
 import numpy as np
 import pandas as pd
 
@@ -43,7 +45,7 @@ from common import load_average, machine, markdown_table  # noqa: E402
 from fitted import fitted_labeler, training_clutter  # noqa: E402
 from frozen import gait_frozen_folds  # noqa: E402
 
-from sklearn_mocap._bounds import prune_frames  # noqa: E402
+from sklearn_mocap._bounds import body_radius, prune_frames  # noqa: E402
 from sklearn_mocap.io import read_c3d  # noqa: E402
 
 SIZES = (100, 500, 1_000, 5_000, 10_000, 20_000)
@@ -132,6 +134,9 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--frames", type=int, default=None, help="crowded frames per size (default 10, quick 2)")
+    parser.add_argument("--labeler", help="a saved MarkerLabeler (joblib file) instead of fold 0's default one")
+    parser.add_argument("--real-every", type=int, default=None,
+                        help="every how many real frames to label twice (default 4, quick 20; gait-gea twice that)")
     parser.add_argument("--unbounded-max", type=int, default=1_000,
                         help="largest frame also labeled with max_points=None (one frame per size)")
     args = parser.parse_args(argv)
@@ -139,11 +144,15 @@ def main(argv=None):
     data, folds = gait_frozen_folds(seed=2, occlusions=(0,), ghosts=(0,), max_frames=None, repeats=1)
     fold = folds[0]
     train = fold.train_index[::8] if args.quick else fold.train_index
-    labeler = fitted_labeler(data.marker_arrays[train], np.asarray(data.groups)[train],
-                             clutter=training_clutter(data, train), random_state=fold.fold, n_jobs=2)
+    if args.labeler:
+        labeler, which = joblib.load(args.labeler), f"The labeler saved in `{Path(args.labeler).name}`"
+    else:
+        labeler = fitted_labeler(data.marker_arrays[train], np.asarray(data.groups)[train],
+                                 clutter=training_clutter(data, train), random_state=fold.fold, n_jobs=2)
+        which = "Fold 0's default `MarkerLabeler` (`GroupKFold(4)` by person" + (
+            ", every 8th training frame)" if args.quick else ")")
     labeler.set_params(n_jobs=1)
-    if getattr(labeler, "body_radius_", None) is None:  # cached before it existed: learn it as fit does
-        from sklearn_mocap._bounds import body_radius
+    if getattr(labeler, "body_radius_", None) is None:  # fitted before it existed: learn it as fit does
         labeler.body_radius_ = body_radius(data.marker_arrays[train])
     raw = fold.conditions["real"].frames
     rng = np.random.default_rng(0)
@@ -164,14 +173,13 @@ def main(argv=None):
         frames=("seconds", "size"), median_s=("seconds", "median"), max_s=("seconds", "max"),
         max_CPU_s=("cpu s", "max"), max_peak_MB=("peak MB", "max"),
     ).reset_index()
-    step = 20 if args.quick else 4
+    step = args.real_every or (20 if args.quick else 4)
     real = real_rows(labeler, {"gait-mcgill fold 0 held-out raw clouds": raw[::step], "gait-gea raw clouds":
                                gea_clouds(step * 2)})
     report = f"""# A frame's cost against its points (`benchmarks/bench_bounds.py{' --quick' if args.quick else ''}`)
 
 {start:%Y-%m-%d %H:%M}, {machine()}, load average {load_start} at the start (uptime), {load_average()} at the end.
-Fold 0's default `MarkerLabeler` (`GroupKFold(4)` by person{', every 8th training frame' if args.quick else ''}),
-labeling one frame at a time (`predict([frame])`, `n_jobs=1`, numba on one thread). Crowded frames: a raw
+{which}, labeling one frame at a time (`predict([frame])`, `n_jobs=1`, numba on one thread). Crowded frames: a raw
 cloud of a held-out person among uniform random points in a 2 m box around it. Peak MB: the resident memory
 a call adds (`VmHWM` reset before it). CPU s: the process's CPU time of the call (on a loaded machine the
 wall time is longer by the share of a core the process got). `max_points=None` (no bound) on one frame per size up to

@@ -18,6 +18,7 @@ of a lab (see the user guide), so a mirrored capture gets no warning.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,6 +34,10 @@ MIN_LABELED = 5
 UNITS_FACTOR = 3.0
 #: A body's size may lie this factor outside the training people's range before it is in doubt.
 SIZE_FACTOR = 1.25
+#: Fewest labels per marker and frame (among frames with as many points as the model has
+#: markers) below which a batch is in doubt: what training-like frames give is far above it,
+#: a capture the verifier's intervals do not fit (other sizes, units) gets next to none.
+MIN_LABEL_RATE = 0.05
 
 
 class CaptureMismatchWarning(UserWarning):
@@ -86,6 +91,9 @@ class CaptureReport:
     body_size : float or None
         The labeled bodies' size relative to the training's median (from the
         frames with at least ``MIN_LABELED`` labels; ``None``: too few).
+    label_rate : float or None
+        Labels per marker of the frames that hold as many points as the model
+        has markers (``None``: no labels given, or no such frame).
     problems : tuple of str
         What does not look like the training frames, one sentence each.
     """
@@ -94,6 +102,7 @@ class CaptureReport:
     spread: np.ndarray | None
     extent_ratio: float | None
     body_size: float | None
+    label_rate: float | None = None
     problems: tuple = ()
 
     @property
@@ -152,7 +161,8 @@ def learn_profile(frames, marker_arrays, vertical_axis, groups=None):
     spread, extent = _spreads(frames)
     markers_only = [a[~np.isnan(a).any(axis=1)] for a in arrays]
     _, marker_extent = _spreads(markers_only)
-    with np.errstate(invalid="ignore"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a pair of markers never both present: NaN, then 0
         # Frames one at a time: a batch's pairwise table would hold n_frames * n_markers**2 values.
         pair = np.nanmedian(np.stack([_pair_distances(arrays[i : i + 1])[0] for i in range(len(arrays))]), axis=0)
     pair = np.nan_to_num(pair)
@@ -206,19 +216,29 @@ def check_capture(profile, frames, marker_arrays=None):
             f"vertical axis: the frames spread most along {widest}, while the training frames' vertical axis "
             f"{'xyz'[axis]} spreads most (label with vertical_axis='{widest}' or rotate the capture)"
         )
-    ratio = float(np.median(extent)) / profile.cloud_extent
+    # A profile of training frames too small to measure (NaN) checks nothing it lacks.
+    ratio = float(np.median(extent)) / profile.cloud_extent if profile.cloud_extent > 0 else np.nan
     low, high = profile.marker_extent / profile.cloud_extent / UNITS_FACTOR, UNITS_FACTOR
-    if not low <= ratio <= high:
+    if np.isfinite(ratio) and np.isfinite(low) and not low <= ratio <= high:
         problems.append(f"units: the frames are {ratio:.3g} times the size of the training frames{_units_hint(ratio)}")
-    size = None
+    size = rate = None
     if marker_arrays is not None:
-        sizes = body_sizes(marker_arrays, profile.pair_distance)
+        arrays = np.asarray(marker_arrays, dtype=float)
+        full = np.array([len(f) >= arrays.shape[1] for f in frames])
+        if full.sum() >= MIN_FRAMES:
+            rate = float((~np.isnan(arrays[full]).any(axis=2)).mean())
+            if rate < MIN_LABEL_RATE:
+                problems.append(
+                    f"labels: {100 * rate:.1f} % of the markers labeled in frames with points enough for all, the "
+                    f"frames {ratio:.3g} times the size of the training frames (another body size, or units?)"
+                )
+        sizes = body_sizes(arrays, profile.pair_distance)
         if np.isfinite(sizes).sum() >= MIN_FRAMES:
             size = float(np.nanmedian(sizes))
             smallest, largest = profile.size_range
-            if not smallest / SIZE_FACTOR <= size <= largest * SIZE_FACTOR:
+            if np.isfinite(smallest) and not smallest / SIZE_FACTOR <= size <= largest * SIZE_FACTOR:
                 problems.append(
                     f"body size: the labeled bodies are {size:.2f} times the training's median, outside the "
                     f"training people's {smallest:.2f}-{largest:.2f} by more than a factor {SIZE_FACTOR}"
                 )
-    return CaptureReport(len(spread), median_spread, ratio, size, tuple(problems))
+    return CaptureReport(len(spread), median_spread, ratio, size, rate, tuple(problems))
