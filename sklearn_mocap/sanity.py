@@ -29,6 +29,9 @@ __all__ = ["CaptureMismatchWarning", "CaptureProfile", "CaptureReport", "check_c
 MIN_FRAMES = 10
 #: Fewest labeled markers of a frame that measures the body's size.
 MIN_LABELED = 5
+#: Fewest frames that measure it for a verdict on the body's size (a body the verifier's
+#: intervals hardly fit gets a few such frames only).
+MIN_SIZE_FRAMES = 5
 #: The capture's extent may differ from the training's by this factor either way before its
 #: units are in doubt (a cloud of the model's markers only against one with the lab's other markers).
 UNITS_FACTOR = 3.0
@@ -37,7 +40,7 @@ SIZE_FACTOR = 1.25
 #: Fewest labels per marker and frame (among frames with as many points as the model has
 #: markers) below which a batch is in doubt: what training-like frames give is far above it,
 #: a capture the verifier's intervals do not fit (other sizes, units) gets next to none.
-MIN_LABEL_RATE = 0.05
+MIN_LABEL_RATE = 0.15
 
 
 class CaptureMismatchWarning(UserWarning):
@@ -90,7 +93,8 @@ class CaptureReport:
         The frames' extent over the training frames' (see :class:`CaptureProfile`).
     body_size : float or None
         The labeled bodies' size relative to the training's median (from the
-        frames with at least ``MIN_LABELED`` labels; ``None``: too few).
+        frames with at least ``MIN_LABELED`` labels; ``None``: fewer than
+        ``MIN_SIZE_FRAMES`` such frames).
     label_rate : float or None
         Labels per marker of the frames that hold as many points as the model
         has markers (``None``: no labels given, or no such frame).
@@ -151,7 +155,8 @@ def body_sizes(marker_arrays, pair_distance):
     for i in np.flatnonzero(present.sum(axis=1) >= MIN_LABELED):
         d = _pair_distances(arrays[i : i + 1])[0]
         use = upper & present[i][:, None] & present[i][None, :] & (pair_distance > 0)
-        sizes[i] = np.median(d[use] / pair_distance[use])
+        if use.any():
+            sizes[i] = np.median(d[use] / pair_distance[use])
     return sizes
 
 
@@ -233,7 +238,7 @@ def check_capture(profile, frames, marker_arrays=None):
                     f"frames {ratio:.3g} times the size of the training frames (another body size, or units?)"
                 )
         sizes = body_sizes(arrays, profile.pair_distance)
-        if np.isfinite(sizes).sum() >= MIN_FRAMES:
+        if np.isfinite(sizes).sum() >= MIN_SIZE_FRAMES:
             size = float(np.nanmedian(sizes))
             smallest, largest = profile.size_range
             if np.isfinite(smallest) and not smallest / SIZE_FACTOR <= size <= largest * SIZE_FACTOR:

@@ -9,15 +9,40 @@ import numpy as np
 import pytest
 
 from sklearn_mocap import CaptureMismatchWarning, MarkerLabeler
-from sklearn_mocap.datasets import load_gait
+from sklearn_mocap.datasets import load_gait, make_synthetic_gait
 from sklearn_mocap.ensemble import GreedyBottomUp
 from sklearn_mocap.io import read_c3d
 from sklearn_mocap.sanity import CaptureReport, check_capture, learn_profile
+from sklearn_mocap.simulation import simulate_frames
 from sklearn_mocap.solver import PartialSolver
 
 TRAIN = ["HC030A", "HC033A", "HC038A", "HC044A"]
-TEST = ["HC050A", "HC055A"]
+TEST = ["HC039A", "HC050A", "HC055A"]
 GEA = Path(os.environ.get("SKLEARN_MOCAP_GAIT_GEA", Path(__file__).resolve().parents[2] / "shared/data/gait-gea"))
+
+
+@pytest.fixture(scope="module")
+def people():
+    return make_synthetic_gait(n_people=5, n_frames_per_person=150, random_state=3)
+
+
+@pytest.fixture(scope="module")
+def fitted(people):
+    train = np.flatnonzero(np.asarray(people.groups) != people.subjects[-1])
+    labeler = MarkerLabeler(
+        target_hit_rate=0.9, strategy=GreedyBottomUp(max_candidates=6), max_solver_size=4,
+        completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=150, n_mining_rounds=1),
+        random_state=0,
+    )
+    return labeler.fit([people.frames[i] for i in train], [people.labels[i] for i in train],
+                       groups=np.asarray(people.groups)[train])
+
+
+@pytest.fixture(scope="module")
+def held_out(people):
+    """Frames of the person the labeler never saw: every marker and one ghost."""
+    test = np.flatnonzero(np.asarray(people.groups) == people.subjects[-1])[::5]
+    return simulate_frames(people.marker_arrays[test], n_occlusions=0, n_ghosts=1, random_state=4)[0]
 
 
 @pytest.fixture(scope="module")
@@ -26,21 +51,10 @@ def real(gait_mcgill):
 
 
 @pytest.fixture(scope="module")
-def fitted(real):
-    train = np.flatnonzero(np.isin(real.groups, TRAIN))[::6]
-    labeler = MarkerLabeler(
-        target_hit_rate=0.9, strategy=GreedyBottomUp(max_candidates=6), max_solver_size=4,
-        completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=150, n_mining_rounds=1),
-        random_state=0,
-    )
-    return labeler.fit([real.frames[i] for i in train], [real.labels[i] for i in train], groups=real.groups[train])
-
-
-@pytest.fixture(scope="module")
-def held_out(real):
-    rng = np.random.default_rng(0)
-    test = np.flatnonzero(np.isin(real.groups, TEST))[::10][:60]
-    return [real.frames[i][rng.permutation(len(real.frames[i]))] for i in test]
+def profile(real):
+    """What a labeler fitted on the raw clouds of the TRAIN people learns (the checks need no more)."""
+    train = np.flatnonzero(np.isin(real.groups, TRAIN))
+    return learn_profile([real.frames[i] for i in train], real.marker_arrays[train], 2, real.groups[train])
 
 
 def _labels_with_warning(labeler, frames, match):
@@ -56,25 +70,43 @@ def _no_warning(labeler, frames):
         return labeler.predict(frames)
 
 
-def test_held_out_people_raise_no_warning_and_keep_their_labels(fitted, held_out):
+def test_a_person_not_trained_on_raises_no_warning_and_keeps_the_labels(fitted, held_out):
     labels = _no_warning(fitted, held_out)
-    assert sum((lab >= 0).sum() for lab in labels) > 5 * len(held_out)
+    assert sum((lab >= 0).sum() for lab in labels) > 10 * len(held_out)
     report = fitted.check_capture(held_out, labels)
     assert isinstance(report, CaptureReport) and report.ok and report.body_size is not None
     assert "looks like the training frames" in str(report)
 
 
-def test_another_lab_raises_no_warning(real):
+@pytest.mark.parametrize("person", TEST)
+def test_real_people_not_trained_on_pass_the_checks(real, profile, person):
+    """The raw clouds of other gait-mcgill people, with the lab's labels, as a labeler would see them."""
+    index = np.flatnonzero(real.groups == person)[::10]
+    report = check_capture(profile, [real.frames[i] for i in index], real.marker_arrays[index])
+    assert report.ok and report.body_size is not None, str(report)
+
+
+def test_another_lab_passes_the_checks(profile):
     paths = sorted(glob.glob(str(GEA / "*" / "*.c3d")))
     if not paths:
         pytest.skip(f"gait-gea captures not found at {GEA} (set SKLEARN_MOCAP_GAIT_GEA)")
-    # Learn the profile only (no labeler needed): the checks read the training frames' geometry.
-    train = np.flatnonzero(np.isin(real.groups, TRAIN))
-    profile = learn_profile([real.frames[i] for i in train], real.marker_arrays[train], 2, real.groups[train])
     for path in paths:
         capture = read_c3d(path)
         report = check_capture(profile, capture.frames[::10], capture.marker_arrays[::10])
-        assert report.ok, (path, str(report))
+        assert report.ok and report.body_size is not None, (path, str(report))
+
+
+def test_a_y_up_capture_of_real_people_fails_the_check(real, profile):
+    index = np.flatnonzero(real.groups == TEST[0])[::10]
+    frames = [real.frames[i][:, [0, 2, 1]] for i in index]
+    report = check_capture(profile, frames, real.marker_arrays[index][:, :, [0, 2, 1]])
+    assert [p.split(":")[0] for p in report.problems] == ["vertical axis"]
+
+
+def test_a_metres_capture_of_real_people_fails_the_check(real, profile):
+    index = np.flatnonzero(real.groups == TEST[0])[::10]
+    report = check_capture(profile, [real.frames[i] / 1000 for i in index])
+    assert len(report.problems) == 1 and "metres read as millimetres" in report.problems[0]
 
 
 def test_a_y_up_capture_warns_and_is_left_unlabeled(fitted, held_out):
@@ -94,7 +126,7 @@ def test_a_capture_in_metres_warns_and_says_so(fitted, held_out):
 def test_a_body_far_outside_the_training_sizes_warns_and_is_left_unlabeled(fitted, held_out, factor):
     centre = [np.median(f, axis=0) for f in held_out]
     scaled = [c + factor * (f - c) for f, c in zip(held_out, centre)]
-    labels = _labels_with_warning(fitted, scaled, "body size|units")
+    labels = _labels_with_warning(fitted, scaled, "body size|units|labels")
     assert all((lab == -1).all() for lab in labels)
 
 
@@ -120,6 +152,6 @@ def test_a_few_frames_are_not_checked(fitted, held_out):
     _no_warning(fitted, [f / 1000 for f in held_out[:3]])
 
 
-def test_capture_checks_is_validated(real):
+def test_capture_checks_is_validated(people):
     with pytest.raises(ValueError, match="capture_checks"):
-        MarkerLabeler(capture_checks="loud").fit(real.frames[:5], real.labels[:5])
+        MarkerLabeler(capture_checks="loud").fit(people.frames[:5], people.labels[:5])
