@@ -3,7 +3,8 @@
 A labeler trained on one lab's coordinates labels whatever it is given. A
 capture whose vertical axis is another one, whose coordinates are in other
 units, or whose body is of a size far outside the training people's gets
-no labels or confidently wrong ones. :class:`CaptureProfile` holds what
+no labels or confidently wrong ones (and a batch where next to nothing gets
+labeled says so). :class:`CaptureProfile` holds what
 ``MarkerLabeler.fit`` learns of its training frames, and
 :func:`check_capture` compares a batch of frames with it (robust
 batch-level statistics: medians over frames, so that ghosts and occlusions
@@ -203,7 +204,8 @@ def check_capture(profile, frames, marker_arrays=None):
         The frames as given to the labeler.
     marker_arrays : ndarray of shape (n_frames, n_markers, 3), optional
         The markers the labeler labeled in them (NaN where none): with
-        them, the bodies' size is checked too.
+        them, the bodies' size and the share of markers labeled are
+        checked too.
 
     Returns
     -------
