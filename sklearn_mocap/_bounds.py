@@ -18,7 +18,7 @@ __all__ = ["body_radius", "densest_centre", "prune_frames", "restore_labels"]
 
 
 def body_radius(marker_arrays):
-    """The body's size in the training frames: median, over frames, of the model markers' largest distance from their centroid.
+    """The body's size in training frames: the median over frames of the markers' largest distance from their centroid.
 
     Parameters
     ----------

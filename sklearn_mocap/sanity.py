@@ -119,7 +119,8 @@ class CaptureReport:
         if self.spread is None:
             return f"capture check: too few frames ({self.n_frames} with 4 points or more) to check"
         size = "not measured" if self.body_size is None else f"{self.body_size:.2f} of the training's"
-        head = f"capture check on {self.n_frames} frames: extent {self.extent_ratio:.3g} of the training's, body size {size}"
+        head = (f"capture check on {self.n_frames} frames: extent {self.extent_ratio:.3g} of the training's, "
+                f"body size {size}")
         return head + ("; " + "; ".join(self.problems) if self.problems else "; looks like the training frames")
 
 
@@ -162,7 +163,7 @@ def body_sizes(marker_arrays, pair_distance):
 
 
 def learn_profile(frames, marker_arrays, vertical_axis, groups=None):
-    """The :class:`CaptureProfile` of training frames (``frames`` as given, their model markers in ``marker_arrays``)."""
+    """The :class:`CaptureProfile` of training frames (``frames`` as given, their model markers ``marker_arrays``)."""
     arrays = np.asarray(marker_arrays, dtype=float)
     spread, extent = _spreads(frames)
     markers_only = [a[~np.isnan(a).any(axis=1)] for a in arrays]
