@@ -9,33 +9,17 @@ import numpy as np
 import pytest
 
 from sklearn_mocap import CaptureMismatchWarning, MarkerLabeler
-from sklearn_mocap.datasets import load_gait, make_synthetic_gait
-from sklearn_mocap.ensemble import GreedyBottomUp
+from sklearn_mocap.datasets import load_gait
 from sklearn_mocap.io import read_c3d
 from sklearn_mocap.sanity import CaptureReport, check_capture, learn_profile
 from sklearn_mocap.simulation import simulate_frames
-from sklearn_mocap.solver import PartialSolver
+
+# The synthetic people and the small labeler fitted on all but the last (module-scoped, as in test_bounds).
+from test_bounds import fitted, people  # noqa: E402, F401
 
 TRAIN = ["HC030A", "HC033A", "HC038A", "HC044A"]
 TEST = ["HC039A", "HC050A", "HC055A"]
 GEA = Path(os.environ.get("SKLEARN_MOCAP_GAIT_GEA", Path(__file__).resolve().parents[2] / "shared/data/gait-gea"))
-
-
-@pytest.fixture(scope="module")
-def people():
-    return make_synthetic_gait(n_people=5, n_frames_per_person=150, random_state=3)
-
-
-@pytest.fixture(scope="module")
-def fitted(people):
-    train = np.flatnonzero(np.asarray(people.groups) != people.subjects[-1])
-    labeler = MarkerLabeler(
-        target_hit_rate=0.9, strategy=GreedyBottomUp(max_candidates=6), max_solver_size=4,
-        completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=150, n_mining_rounds=1),
-        random_state=0,
-    )
-    return labeler.fit([people.frames[i] for i in train], [people.labels[i] for i in train],
-                       groups=np.asarray(people.groups)[train])
 
 
 @pytest.fixture(scope="module")
