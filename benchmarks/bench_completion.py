@@ -1,6 +1,6 @@
 """The completion search's two kernels: fixed order, and forward checking for the frames over its node budget.
 
-``PartialSolver.complete`` (the labeler's completion pass) runs the
+``CompletionSolver.complete`` (the labeler's completion pass) runs the
 fixed-order search (``sklearn_mocap._kernels.completion``) and searches the
 frames it gives up at its node budget again with forward checking
 (``sklearn_mocap._kernels.forward``: domains, fail-first order, a matching
@@ -83,9 +83,9 @@ def _completion_args(labeler, frames):
         given = np.full(len(points), -1, dtype=np.int64)
     mask, fixed = completion._fixed_state(given, offsets)
     n = completion.subset_.size
-    args = (points, offsets, mask, np.ascontiguousarray(fixed), completion.order_,
-            np.ascontiguousarray(completion.close_idx_), v.feature_kinds_, v.feature_markers_, v.feature_lower_,
-            v.feature_upper_, v.vertical_axis_, min(3, n), n, int(completion.node_budget), 2)
+    args = (points, offsets, mask, np.ascontiguousarray(fixed), completion.solver_.order_,
+            np.ascontiguousarray(completion.solver_.close_idx_), v.feature_kinds_, v.feature_markers_, v.feature_lower_,
+            v.feature_upper_, v.vertical_axis_, min(3, n), n, completion._search_budget(), 2)
     return args, offsets
 
 
@@ -140,7 +140,7 @@ def kernel_costs(n_frames, n_raw_frames, repeats):
         for row in rows[-len(outs):]:
             row["same answers where all finish"] = "yes" if same else "NO"
         print(rows[-len(outs):], flush=True)
-    return pd.DataFrame(rows), int(labeler.completion_.node_budget)
+    return pd.DataFrame(rows), labeler.completion_._search_budget()
 
 
 def small_training_sets(root):

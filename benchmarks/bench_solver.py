@@ -49,7 +49,8 @@ from common import cpu_model
 from sklearn_mocap.datasets import load_gait
 from sklearn_mocap.frames import markers_to_frames
 from sklearn_mocap.simulation import add_ghosts, occlude
-from sklearn_mocap.solver import PartialSolver, _default_verifier
+from sklearn_mocap.solver import PartialSolver
+from sklearn_mocap.solver._partial import _default_verifier
 from sklearn_mocap.utils import numba_threads
 
 MISLABELED_TRIAL = "HC040A/Straight/HC040A14"

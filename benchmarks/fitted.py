@@ -46,8 +46,10 @@ DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn
 #: the labelers cached under 13 (fitted before the climb's node caps) have
 #: another ``dense_order_`` on fold 0 than a fit now gives, same labels; 15:
 #: the completion solver's node budget 50,000, which its twin's
-#: ``completion_hit_rates_`` are measured with).
-_FORMAT_VERSION = 15
+#: ``completion_hit_rates_`` are measured with; 16: the completion solver a
+#: ``CompletionSolver`` around a ``PartialSolver``, same fit and labels;
+#: labelers cached under 15 would load converted, refitted for clean objects).
+_FORMAT_VERSION = 16
 
 
 def training_clutter(data, index):

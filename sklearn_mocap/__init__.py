@@ -13,13 +13,14 @@ in :mod:`sklearn_mocap.frames`.
 from .ensemble import PartialSolverEnsembleSearch
 from .labeler import MarkerLabeler
 from .markers import HELEN_HAYES, MarkerModel, get_marker_model
-from .solver import PartialSolver
+from .solver import CompletionSolver, PartialSolver
 from .verifier import GeometricAdaBoostVerifier
 
 __version__ = "0.1.0.dev0"
 
 __all__ = [
     "HELEN_HAYES",
+    "CompletionSolver",
     "GeometricAdaBoostVerifier",
     "MarkerLabeler",
     "MarkerModel",

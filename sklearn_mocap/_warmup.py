@@ -48,7 +48,8 @@ def warm_completion_kernels(n_occlusions: int, random_state: int = 0) -> None:
     people = make_synthetic_gait(n_people=3, n_frames_per_person=40, random_state=random_state)
     model = people.model
     solver = _default_completion_solver(model.n_markers, n_occlusions, placement_augmentation=None)
-    solver.set_params(markers=model, subset=None, random_state=random_state, n_mining_frames=60, n_jobs=1)
+    solver.set_params(solver__markers=model, solver__subset=None, solver__random_state=random_state,
+                      solver__n_mining_frames=60, n_jobs=1)
     solver.fit(people.marker_arrays, groups=people.groups)
     frames, _ = simulate_frames(
         people.marker_arrays[:24], n_occlusions=n_occlusions, n_ghosts=1, ghost_mode="volume",

@@ -13,10 +13,8 @@ The completion pass searches the frames it gives up at its node budget once
 more with forward checking, on by default in a model ``train`` saves:
 ``--no-forward-fallback`` (``train``, ``label``, ``evaluate``) turns it off,
 ``--forward-fallback`` turns it on for ``label`` and ``evaluate`` with a model
-saved before it was the default. On the raw clouds of people not trained on
-it takes the recall from 83 to 88 % (``benchmarks/results/peers.md``); with a
-model trained on one walk of 5 people from 66 to 85 %, none wrong
-(``benchmarks/results/completion.md``). ``--completion-mode`` (``label``,
+saved before it was the default. On raw clouds of people not trained on it
+labels more markers (see :ref:`design_decisions`). ``--completion-mode`` (``label``,
 ``evaluate``) sets how the pass meets the ensemble's labels (see
 ``completion_mode`` of :class:`~sklearn_mocap.MarkerLabeler`): ``alone``,
 the pass's own labels (a model's default from ``train`` now), ``merge``,
@@ -26,7 +24,7 @@ what a model saved before that option existed does unless told.
 second search of the markers it leaves open, with every interval
 3 % wider and one check allowed to miss by a tenth of its width
 (``relaxed_margin``, ``relaxed_outlier_margin`` of
-:class:`~sklearn_mocap.solver.PartialSolver`; on in a model ``train`` saves):
+:class:`~sklearn_mocap.solver.CompletionSolver`; on in a model ``train`` saves):
 fewer labels.
 ``--relaxed-search`` turns it on for a model saved before it existed.
 
@@ -53,13 +51,13 @@ _READABLE = (".c3d", ".trc", ".csv", ".tsv")
 
 _FORWARD_FALLBACK_HELP = (
     "search the frames the completion pass gives up at its node budget again with forward checking "
-    "(PartialSolver(forward_fallback=...)): more labels on raw clouds, at some speed; on by default for a "
+    "(CompletionSolver(forward_fallback=...)): more labels on raw clouds, at some speed; on by default for a "
     "model trained now; for label and evaluate it sets the saved model's pass without refitting "
     "(default: as saved)"
 )
 _RELAXED_SEARCH_HELP = (
     "search the markers the completion pass leaves open once more, with every interval 3 %% wider and one "
-    "check allowed to miss by a tenth of its width (PartialSolver(relaxed_margin=..., "
+    "check allowed to miss by a tenth of its width (CompletionSolver(relaxed_margin=..., "
     "relaxed_outlier_margin=...)): more labels on new people; on in a model "
     "trained now; sets the saved model's pass without refitting (default: as saved)"
 )
@@ -293,10 +291,9 @@ def _demo(args) -> int:
     completion_solver = _default_completion_solver(
         people.model.n_markers, args.occlusions, placement_augmentation=None
     )
-    # Search limits (--max-candidates 10, --target-hit-rate 0.999): on these people the
-    # 40 candidates a level at 0.99 of before kept 24 partial solvers, whose disagreements
-    # with the completion pass left markers unlabeled (FO 19.45 %, fit 88 s); 10 at 0.999
-    # keep 4 (FO 5.50 %, fit 45 s).
+    # Search limits (--max-candidates 10, --target-hit-rate 0.999): on these people more
+    # candidates at a lower target kept many partial solvers, whose disagreements with the
+    # completion pass left markers unlabeled (see docs/user_guide/design_decisions.rst).
     labeler = MarkerLabeler(
         strategy=GreedyBottomUp(max_candidates=args.max_candidates),
         target_hit_rate=args.target_hit_rate,

@@ -5,12 +5,11 @@ It chains what the other modules build: a
 method, Sec. 4), whose partial solvers label every frame through the
 labeling matrix, and a *completion* pass (beyond the paper): an
 occlusion-tolerant search over the model's full verifier
-(:meth:`~sklearn_mocap.solver.PartialSolver.complete`) that labels every
-frame on its own. By default its labels are the answer
-(``completion_mode="alone"``; measured better on people not trained on than
-joining them with the ensemble's, ``"merge"``, or keeping the ensemble's
-fixed, ``"fixed"``). The ensemble gives the confidence evidence, and with
-``complete=False`` it is the answer (the paper's method).
+(:class:`~sklearn_mocap.solver.CompletionSolver`) that labels every frame on
+its own. By default its labels are the answer (``completion_mode="alone"``;
+see :ref:`design_decisions` for why not ``"merge"`` or ``"fixed"``). The
+ensemble gives the confidence evidence, and with ``complete=False`` it is the
+answer (the paper's method).
 """
 
 from __future__ import annotations
@@ -32,7 +31,7 @@ from .ensemble._strategies import STRATEGIES
 from .frames import check_frames, check_labels, frames_to_csr, frames_to_markers
 from .markers import MarkerModel, get_marker_model
 from .metrics import labeling_score
-from .solver import PartialSolver
+from .solver import CompletionSolver, PartialSolver
 from .utils._persistence import ParametersAddedLaterMixin
 from .verifier import GeometricAdaBoostVerifier
 
@@ -45,7 +44,7 @@ _CHUNK_FRAMES = 512
 def _budgeted_strategy(name):
     """The strategy a name gives the labeler: the ensemble's own, with a candidate budget.
 
-    About 170-200 candidate subsets each, so that a fit on the 12 gait-mcgill
+    A couple of hundred candidate subsets each, so that a fit on a dozen
     people stays within minutes on two cores (the strategies' own defaults
     search thousands).
     """
@@ -56,9 +55,14 @@ def _budgeted_strategy(name):
     return GeneticSearch(population_size=20, n_generations=8)
 
 
-#: Best labelings the default completion solver keeps per frame, for its tie-break.
+# The default completion solver (``completion_solver=None``). Each value's evidence, the
+# numbers and the benchmark that reproduces them: docs/user_guide/design_decisions.rst.
+
+#: Best labelings it keeps per frame (``CompletionSolver.max_solutions``): its tie breaks
+#: decide only frames whose best labelings are all stored.
 _COMPLETION_SOLUTIONS = 64
-#: Its tie-break margin (``PartialSolver.tie_break_margin``).
+#: Its tie break between labelings of the same markers (``CompletionSolver.tie_break_margin``):
+#: a marker of another set next to a model marker is decided by fit, not left unlabeled.
 _COMPLETION_TIE_BREAK = 1.0
 #: The sizes of people it also learns from (``PartialSolver.scale_augmentation``):
 #: nine training people do not span the sizes of the next ones.
@@ -68,32 +72,26 @@ _COMPLETION_SCALES = (0.95, 1.05)
 #: a clinician puts them varies more between people than nine people span.
 _COMPLETION_PLACEMENTS = (-40.0, 40.0)
 #: Its search's node budget (``PartialSolver.node_budget``), a quarter of the
-#: solver's default. The frames a search of 50,000 nodes gives up are nearly all
-#: ones a search of 200,000 gives up too (fold 0's 1,799 raw clouds: 250 and 223),
-#: and the forward fallback below finishes most of the 27 others (155 and 152
-#: given up by both searches): the same 21,750 right labels, 499 wrong ones
-#: instead of 508, 25.9 -> 20.9 s on one core. Every simulated frame of fold 0
-#: finishes within it (the same labels).
+#: solver's default: the frames a search gives up at it are nearly all ones
+#: the default budget gives up too, and the forward fallback finishes most of
+#: the others.
 _COMPLETION_NODE_BUDGET = 50_000
 #: Frames the fixed-order search gives up at its node budget are searched
-#: again with forward checking (``PartialSolver.forward_fallback``): 8.6 % of
-#: the present markers of gait-mcgill raw clouds were in such frames; with the
-#: search's climbed orders, 225 of fold 0's 1,799 raw clouds (223 of them the
-#: probable mislabel HC040A14's) and none of the other folds'.
+#: again with forward checking (``CompletionSolver.forward_fallback``): frames
+#: full of other markers' points, whose markers would go unlabeled.
 _COMPLETION_FORWARD_FALLBACK = True
-#: Its own node budget (``PartialSolver.forward_node_budget``): of those 225 it
-#: finishes 73 within 20,000 nodes (median 7,990; 48 within 10,000, 5 within
-#: 5,000), and the ones it gives up cost most.
+#: Its own node budget (``CompletionSolver.forward_node_budget``): the frames
+#: it finishes mostly finish well within it, and the ones it gives up cost most.
 _COMPLETION_FORWARD_BUDGET = 20_000
-#: Its relaxed search (``PartialSolver.relaxed_margin``): intervals widened by 3 % of their
+#: Its relaxed search (``CompletionSolver.relaxed_margin``): intervals widened by 3 % of their
 #: width on each side; most true labelings of new people that fail a check fail it by less.
 _COMPLETION_RELAXED_MARGIN = 0.03
-#: Where one check may miss by more (``PartialSolver.relaxed_outlier_margin``): a tenth of its width;
+#: Where one check may miss by more (``CompletionSolver.relaxed_outlier_margin``): a tenth of its width;
 #: the true labelings of new people that fail by more than 3 % mostly fail one check, by less.
 _COMPLETION_RELAXED_OUTLIER_MARGIN = 0.10
 #: Its tie break between best labelings of different markers that place every point
-#: (``PartialSolver.occlusion_tie_break_margin``): the most typical wins when the runner-up
-#: scores 15 % more (chosen on the peers' 4-occlusion frames of new people, see the class docstring).
+#: (``CompletionSolver.occlusion_tie_break_margin``): the most typical wins when the
+#: runner-up scores 15 % more.
 _COMPLETION_OCCLUSION_TIE_BREAK = 0.15
 #: MarkerLabeler parameters newer than its first saved models, with the behaviour those had.
 _PARAMETERS_ADDED_LATER = {"completion_mode": "fixed"}
@@ -101,25 +99,41 @@ _PARAMETERS_ADDED_LATER = {"completion_mode": "fixed"}
 _COMPLETION_MODES = ("merge", "fixed", "alone")
 
 
+#: Parameters of the completion stages (CompletionSolver's own); the others are its solver's.
+_STAGE_PARAMETERS = frozenset(CompletionSolver().get_params()) - {"solver"}
+
+
 def _default_completion_solver(n_markers, n_occlusions, **params):
     """The labeler's completion solver template (``completion_solver=None``; see the class docstring).
 
-    ``params`` override or add ``PartialSolver`` parameters (the command
-    line's ``--forward-fallback``).
+    ``params`` override or add parameters: those of the completion stages
+    (the command line's ``--forward-fallback``) go to the
+    :class:`~sklearn_mocap.solver.CompletionSolver`, the others to its
+    :class:`~sklearn_mocap.solver.PartialSolver`.
     """
     verifier = GeometricAdaBoostVerifier(
         feature_kinds="all", tolerance=0.5, target_false_acceptance=1e-4, max_features=1200
     )
-    defaults = dict(
-        verifier=verifier, max_occluded=n_markers, n_occlusions=n_occlusions,
+    solver = dict(
+        verifier=verifier, max_occluded=n_markers, n_occlusions=n_occlusions, scale_augmentation=_COMPLETION_SCALES,
+        placement_augmentation=_COMPLETION_PLACEMENTS, node_budget=_COMPLETION_NODE_BUDGET,
+    )
+    stages = dict(
         max_solutions=_COMPLETION_SOLUTIONS, tie_break_margin=_COMPLETION_TIE_BREAK,
-        occlusion_tie_break_margin=_COMPLETION_OCCLUSION_TIE_BREAK,
-        scale_augmentation=_COMPLETION_SCALES, placement_augmentation=_COMPLETION_PLACEMENTS,
-        node_budget=_COMPLETION_NODE_BUDGET, forward_fallback=_COMPLETION_FORWARD_FALLBACK,
+        occlusion_tie_break_margin=_COMPLETION_OCCLUSION_TIE_BREAK, forward_fallback=_COMPLETION_FORWARD_FALLBACK,
         forward_node_budget=_COMPLETION_FORWARD_BUDGET, relaxed_margin=_COMPLETION_RELAXED_MARGIN,
         relaxed_outlier_margin=_COMPLETION_RELAXED_OUTLIER_MARGIN,
     )
-    return PartialSolver(**{**defaults, **params})
+    for name, value in params.items():
+        (stages if name in _STAGE_PARAMETERS else solver)[name] = value
+    return CompletionSolver(PartialSolver(**solver), **stages)
+
+
+def _completion_template(completion_solver):
+    """``completion_solver`` as a CompletionSolver template: a PartialSolver is searched with the stages off."""
+    if isinstance(completion_solver, PartialSolver):
+        return CompletionSolver(clone(completion_solver), n_jobs=completion_solver.n_jobs)
+    return clone(completion_solver)
 
 
 def _complete(completion, frames, given, mode):
@@ -210,27 +224,15 @@ def _label_chunk(ensemble, completion, frames, mode, evidence=True):
 class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     """Label the points of motion-capture frames with the markers of a model.
 
-    ``fit`` learns from labeled frames (points and the marker of each
-    point); ``predict`` labels new frames, point by point, ``-1`` for a
-    point that is no marker; ``transform`` gives the labeled markers'
-    coordinates as a table, NaN for markers declared occluded, so that a
-    Pipeline can go from raw clouds to any scikit-learn model.
+    ``predict`` labels new frames point by point (``-1``: no marker);
+    ``transform`` gives the labeled markers' coordinates as a table (NaN for
+    occluded markers), from raw clouds to any scikit-learn model.
 
-    Labeling runs, with ``complete=True``, a completion pass (see
-    :meth:`~sklearn_mocap.solver.PartialSolver.complete`) whose labels are
-    the answer or meet those of the ensemble of partial solvers of
-    :class:`~sklearn_mocap.ensemble.PartialSolverEnsembleSearch` (its
-    proposals merged through the labeling matrix; see ``completion_mode``),
-    and with ``complete=False`` that ensemble alone. The pass is a search
-    over the full model's verifier, in which a marker gets a point where
-    every best labeling the verifier accepts gives it that point; where the
-    best labelings label the same markers with different points (a marker
-    of another set next to a model marker), the one that fits the
-    verifier's intervals best, by a margin, decides (and where they label
-    different markers but place every point, the one most typical of the
-    training frames); markers it leaves
-    unlabeled are searched once more with every interval a little wider (a
-    new person's true labeling often fails a check by a hair).
+    The labels come from a completion pass over the full model
+    (:class:`~sklearn_mocap.solver.CompletionSolver`), alone or with those of
+    an ensemble of partial solvers (:class:`~sklearn_mocap.ensemble.PartialSolverEnsembleSearch`),
+    or with ``complete=False`` from that ensemble alone (the paper's method).
+    The evidence for the defaults: :ref:`design_decisions`.
 
     Parameters
     ----------
@@ -239,50 +241,21 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
     vertical_axis : {'x', 'y', 'z'}, int or None, default='z'
         The capture's vertical axis (``None``: the model's own).
     target_hit_rate : float or array-like of shape (n_markers,), default=0.9999
-        Hit rate a partial solver of the ensemble must reach on held-out
-        people for its labels of a marker to be trusted (the paper's τ_i;
-        see ``completion_mode`` for when the ensemble's labels are read).
+        Hit rate on held-out people a partial solver of the ensemble must
+        reach for its labels of a marker to be trusted (the paper's τ_i).
     strategy : str or BaseSearchStrategy, default='greedy-bottom-up'
-        How the ensemble's partial solvers are searched:
-        ``'greedy-bottom-up'`` (``GreedyBottomUp(max_candidates=30)``),
-        ``'greedy-top-down'`` (``GreedyTopDown(max_evaluations=200)``),
-        ``'genetic'`` (``GeneticSearch(population_size=20, n_generations=8)``),
-        budgets that keep a fit within minutes, or a strategy object of
-        your own (see :mod:`sklearn_mocap.ensemble`).
+        How the ensemble's solvers are searched: ``'greedy-bottom-up'``,
+        ``'greedy-top-down'``, ``'genetic'`` (with budgets that keep a fit
+        within minutes), or a strategy object of :mod:`sklearn_mocap.ensemble`.
     complete : bool, default=True
-        Fit and run the completion pass. Setting it to False on a labeler
-        fitted with it labels with the ensemble alone (the paper's method).
+        Fit and run the completion pass (``False`` when fitted: the ensemble alone).
     completion_mode : {'alone', 'merge', 'fixed'}, default='alone'
-        How the completion pass meets the ensemble's labels. ``'alone'``:
-        the pass searches every frame on its own and its labels are the
-        answer (``predict`` does not run the ensemble;
-        ``predict_confidence`` still reports the partial solvers that agree
-        with a label). ``'merge'``: the same search, and its labels join the
-        ensemble's as one more proposal of the labeling matrix (Sec. 4.3): a
-        label that both give, or that one gives and the other leaves open,
-        stands; a marker they put on different points and a point they give
-        different markers are left unlabeled. ``'fixed'``: the ensemble's
-        labels stay fixed and only the points still unlabeled are searched
-        (a frame whose fixed labels the full verifier rejects is searched
-        from scratch), so that a wrong label of the ensemble is kept and
-        the pass labels the rest of the frame around it.
-        Measured on gait-mcgill, people not trained on, each fold's labeler
-        on the same frames (``benchmarks/results/completion-modes.md``),
-        ``'merge'`` -> ``'alone'``: real raw clouds, wrong labels 0.499 ->
-        0.435 %, recall 97.48 -> 97.62 %; the paper's 4-occlusion frames
-        0.047 -> 0.046 %, 96.83 -> 96.85 %; 4 occlusions and 1 to 3 ghosts
-        0.56 / 1.23 / 2.09 -> 0.46 / 0.95 / 1.68 %, recall 87.4 / 85.7 /
-        85.0 -> 88.0 / 86.5 / 86.5 %. The pass searches every frame from
-        scratch in both modes, so the ensemble's only effect on a merged
-        answer is its labels on new people, which are more often wrong than
-        the pass's (and a contradiction leaves both unlabeled); ``'fixed'``
-        is worse than both (Table 3 frames 0.151 %, raw clouds 0.646 %).
-        So with the default the ensemble (``target_hit_rate``, ``strategy``,
-        ``max_solver_size``, ``verifier``) shapes ``predict_confidence``'s
-        evidence and what ``complete=False`` or the other modes answer, not
-        the labels. Only labeling reads it: it can be changed on a fitted
-        labeler (``completion_hit_rates_`` stay as measured with the mode of
-        the fit). Labelers saved before it existed load with ``'fixed'``.
+        How the pass meets the ensemble's labels: ``'alone'``, its labels
+        are the answer (``predict`` does not run the ensemble); ``'merge'``,
+        its labels join the ensemble's in the labeling matrix (Sec. 4.3);
+        ``'fixed'``, the ensemble's labels stay and the pass labels the
+        rest. ``'alone'`` makes fewer wrong labels on new people; it may be
+        changed on a fitted labeler.
     n_occlusions : int, default=4
         Occlusions simulated per frame when hit rates are measured and when
         hard negatives are mined.
@@ -290,130 +263,31 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         Largest partial solver of the ensemble.
     verifier : GeometricAdaBoostVerifier or None, default=None
         Template of the ensemble's verifiers (``None``: the ensemble's default).
-    completion_solver : PartialSolver or None, default=None
-        Template of the completion solver, fitted on the full model.
-        ``None``: ``PartialSolver(max_occluded=n_markers, max_solutions=64,
-        tie_break_margin=1.0, occlusion_tie_break_margin=0.15,
-        scale_augmentation=(0.95, 1.05), placement_augmentation=(-40, 40),
-        forward_fallback=True, forward_node_budget=20_000,
-        relaxed_margin=0.03, relaxed_outlier_margin=0.10)`` with
-        ``n_occlusions`` as above and the
-        verifier ``GeometricAdaBoostVerifier(feature_kinds='all',
-        tolerance=0.5, target_false_acceptance=1e-4, max_features=1200)``.
-        The tie-break (see ``tie_break_margin`` of
-        :class:`~sklearn_mocap.solver.PartialSolver`), measured on the
-        completion pass of gait-mcgill fold 0 (people not trained on,
-        ``benchmarks/bench_completion.py``'s frames): raw clouds, recall of
-        present markers 84.4 -> 98.4 %, wrong labels 0.06 -> 0.05 %; 4
-        occlusions, 93.4 -> 93.5 %, 0.085 -> 0.095 %. Over the 4 folds
-        (``benchmarks/results/peers.md``), the whole labeler on raw clouds:
-        recall 66.19 -> 73.74 %, FA 0.29 -> 0.30 %. Measured on
-        gait-mcgill (4 occlusions per frame, people not trained on, fold 0):
-        the completion search alone labels 85 % of the present markers at
-        tolerance 0.5 with 0.17 % false assignments, 61 % at tolerance 1.0
-        (the wide intervals leave many equally good labelings) and 82 % with
-        0.57 % at 0.25 (true labelings start to fail a check).
-        The scale augmentation: with intervals from nine people, a new
-        person's complete frames failed at least one check in 32 to 66 % of
-        frames per fold, most of it whole people taller or smaller than
-        every training one (HC038A, thigh 498 mm against at most 413 in
-        training). Trained also on copies scaled by 0.95 and 1.05, over the
-        4 folds (the peers' frozen frames, 300 per fold with 4 occlusions,
-        800 raw clouds): 4 occlusions recall 85.40 -> 89.69 %, FA 0.74 ->
-        0.35 %; raw clouds recall 73.74 -> 83.46 %, FA 0.30 -> 0.41 %
-        (factors 0.9 and 1.1: 91.22 % / 0.31 % and 77.99 % / 0.42 %;
-        0.85 and 1.15: 89.82 / 0.28 and 80.98 / 0.49). Widening every
-        interval instead (``tolerance``) accepts more wrong labelings than
-        new people. The forward fallback: 8.6 % of the present markers of
-        those raw clouds were in frames the search gave up at its node
-        budget; searched again, recall 83.46 -> 87.92 % (see
-        ``forward_fallback`` of :class:`~sklearn_mocap.solver.PartialSolver`);
-        the second search's own budget of 20,000 nodes (the first's is
-        200,000), with ``completion_mode='merge'``: recall 87.96 -> 87.73 %,
-        wrong labels 0.786 -> 0.503 % (all of the change in fold 0, mostly
-        the probable mislabel HC040A14's frames), raw clouds faster (a third
-        over the 4 folds; fold 0's people on one core, ``speed.md``: 34 ->
-        65 frames/s). The relaxed search (``relaxed_margin=0.03``, see
-        :class:`~sklearn_mocap.solver.PartialSolver`): a new person's true
-        labeling that fails a check by a hair had the markers of that check
-        left unlabeled; searched again with every interval 3 % wider, raw
-        clouds recall 87.73 -> 91.33 %, wrong labels 0.50 -> 0.59 % (without
-        HC040A14's frames 90.34 -> 94.05 %, 0.13 -> 0.16 %), 4 occlusions
-        89.77 -> 91.92 %, 0.110 -> 0.115 %; the paper's Table 3 frames FO
-        22.75 -> 19.01 %, FA 0.20 -> 0.25 % (``benchmarks/results/paper.md``).
-        The relaxed search's outlier (``relaxed_outlier_margin=0.10``): most
-        of the true labelings it still missed fail a single check, by 4 to
-        10 % of its width (HC031A: one ratio of the right leg's markers in
-        every such frame); with one check of a labeling allowed to miss by
-        a tenth of its width, measured the same way: raw clouds recall
-        91.33 -> 94.37 % (without HC040A14's frames 94.05 -> 96.78 %,
-        wrong labels 0.165 -> 0.118 %), 4 occlusions 91.92 -> 93.06 %,
-        0.115 -> 0.114 %. The tie break between labelings of different
-        markers (``occlusion_tie_break_margin=0.2``): of the 4-occlusion
-        frames' misses, half were best labelings that tie, one declaring
-        occluded a marker that another labels; where they place every
-        point, the one most typical of the training frames decides if the
-        next scores 20 % more: measured the same way, 4 occlusions recall
-        93.06 -> 95.05 %, wrong labels 14 -> 17 (0.114 -> 0.135 %); raw
-        clouds unchanged (their ties leave points over; deciding those
-        anyway added 33 wrong labels in fold 0 and no right one).
-        The placement augmentation (``placement_augmentation=(-40, 40)``,
-        see :class:`~sklearn_mocap.solver.PartialSolver`): of the 605 wrong
-        labels on the paper's Table 3 frames (4 occlusions, 19,653 frames of
-        people not trained on), 522 were three people's whose thigh or
-        tibia markers sit where no training person's did (HC055A 312,
-        HC039A 109, HC040A 101); trained also on copies with those markers
-        40 mm lower and higher: 74 wrong labels, recall 94.97 -> 95.56 %
-        (HC055A 79.27 -> 96.02 %); with it the tie break between labelings
-        of different markers at 0.15 instead of 0.2 (chosen on the peers'
-        frames): Table 3 FA 0.29 -> 0.07 %, FO 11.93 -> 9.26 %, recall
-        94.97 -> 96.29 % (``benchmarks/results/paper.md``); raw clouds
-        recall 94.37 -> 97.25 %, FA 0.86 -> 0.51 % (without HC040A14's
-        frames 99.26 %, 0.10 %); 4 occlusions with 3 ghosts recall 88.53 ->
-        83.23 %, FA 1.60 -> 2.27 % (``benchmarks/results/peers.md``). It
-        makes the fit about 1.5 times longer.
+    completion_solver : CompletionSolver, PartialSolver or None, default=None
+        Template of the completion pass, fitted on the full model (a
+        PartialSolver: with the stages off). ``None``: a verifier of
+        tolerance 0.5, both tie breaks, the forward fallback, the relaxed
+        search, scale and placement augmentation (``_COMPLETION_*`` here).
     clutter_negatives : bool, default=True
-        When the training frames hold points that are no marker of the
-        model (label ``-1``: the lab's other marker sets, fragments), the
-        completion solver's hard-negative mining searches every training
-        cloud with its own such points (the 8 nearest to its markers), so
-        that it learns to reject the wrong labelings they offer on real
-        captures. Training frames without such points, or ``False``: the
-        mining sees the markers and simulated ghosts only.
+        Mine the completion solver's hard negatives with each training cloud's
+        own non-model points (label ``-1``): the wrong labelings of other sets.
     random_state : int, RandomState instance or None, default=None
     n_jobs : int or None, default=None
-        Parallel candidate evaluation in ``fit``, the completion solver and
-        its twin (which measures its confidence) fitted side by side, and
-        chunks of frames in ``predict``/``transform`` (scikit-learn's
-        ``Parallel``: a ``joblib.parallel_backend('dask')`` spreads them over
-        a cluster). Results do not depend on it.
+        Parallel candidates, completion fits and chunks of frames in
+        ``predict`` (scikit-learn's ``Parallel``); results do not depend on it.
     verbose : int, default=0
-        Progress of the fit (the ensemble search prints its rounds).
 
     Attributes
     ----------
     model_ : MarkerModel
     ensemble_ : PartialSolverEnsembleSearch
-    completion_ : PartialSolver or None
-        The completion solver (``complete=True``), fitted on all training
-        frames. Measured on gait-mcgill (4 person-grouped folds x 3 seeds,
-        2,000 frames with 4 occlusions and 500 raw clouds of held-out people
-        per fold): fitted on a fold's 9 training people instead of the
-        ensemble's 6 fit people, FA falls from 0.90 to 0.58 % and recall
-        rises from 81.2 to 85.1 % with 4 occlusions; on raw clouds FA falls
-        from 0.34 to 0.12 % and recall rises from 62.0 to 75.2 % (from 25 to
-        85 % on the fold whose fit people were least like its test people,
-        while two folds lose 4-7 points).
+    completion_ : CompletionSolver or None
+        The completion pass (``complete=True``), fitted on all training frames.
     completion_hit_rates_ : ndarray of shape (n_markers,) or None
-        Per marker, the share of the labels the completion pass adds that
-        are right on the ensemble's validation frames (other people), the
-        confidence of a completed label. Measured with a twin of the
-        completion solver fitted on the ensemble's fit people only, so that
-        the validation people are new to it: a conservative estimate for
-        ``completion_``, which has seen more people.
-    n_features_in_ : int
-        ``3 * n_markers``: the width of the table ``transform`` returns.
-    fit_seconds_ : float
+        Per marker, the share of right labels the pass adds on the ensemble's
+        validation people (by a twin fitted without them): its confidence.
+    n_features_in_, fit_seconds_ : int, float
+        ``3 * n_markers`` (the width of ``transform``'s table), and the fit's time.
 
     Examples
     --------
@@ -528,8 +402,8 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
             if self.completion_solver is None:
                 template = _default_completion_solver(model.n_markers, self.n_occlusions)
             else:
-                template = clone(self.completion_solver)
-            template.set_params(markers=model, subset=None, random_state=completion_seed)
+                template = _completion_template(self.completion_solver)
+            template.set_params(solver__markers=model, solver__subset=None, solver__random_state=completion_seed)
             if self.verbose:
                 print(f"[MarkerLabeler] fitting the completion solver on all {len(arrays)} frames")
             # All training people: the completion solver needs no held-out people of its own,
@@ -549,7 +423,7 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
             n_workers = min(len(training_sets), effective_n_jobs(self.n_jobs))
             inner_jobs = self.n_jobs if n_workers == 1 else 1
             # The twin labels the validation frames once: its search orders are not climbed
-            # (the climb only speeds the search up; on gait-mcgill it costs ~24 s of a thread).
+            # (the climb only speeds the search up, and it costs more than it saves on one pass).
             self.completion_, twin = Parallel(n_jobs=n_workers)(
                 delayed(_fit_completion)(clone(template).set_params(n_jobs=inner_jobs), *training, climb)
                 for training, climb in zip(training_sets, (True, False))
@@ -708,6 +582,17 @@ class MarkerLabeler(ParametersAddedLaterMixin, TransformerMixin, BaseEstimator):
         frames, mask = check_frames(X, return_mask=True)
         truth = check_labels(y, frames, self.model_.n_markers, marker_names=self.model_.names, mask=mask)
         return labeling_score(truth, self.predict(frames))
+
+    def __setstate__(self, state):
+        # Saved before CompletionSolver existed, the completion solver was a PartialSolver
+        # carrying the stages' parameters (kept aside when it loaded): wrap it in one.
+        for key in ("completion_solver", "completion_"):
+            old = state.get(key)
+            if isinstance(old, PartialSolver):
+                stages = old.__dict__.pop("_legacy_completion", {})
+                wrapped = CompletionSolver(old, n_jobs=old.n_jobs, **stages)
+                state[key] = wrapped._set_solver(old) if key == "completion_" else wrapped
+        super().__setstate__(state)
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

@@ -170,106 +170,69 @@ def _widened_intervals(lower, upper, margin):
 class GeometricAdaBoostVerifier(ClassifierMixin, BaseEstimator):
     """Accept or reject (partial) labelings with geometric weak classifiers.
 
-    The strong classifier of Jiménez Bascones et al. (2019), Sec. 3.3: every
-    geometric feature of the pool is a weak classifier that accepts a labeling
-    when its value lies in the training interval ``[lower, upper]``; a tailored
-    AdaBoost picks a small ensemble that rejects permuted labelings.
+    The strong classifier of Jiménez Bascones, Graña and López-Guede (2019),
+    Sec. 3.3: every geometric feature of the pool is a weak classifier that
+    accepts a labeling when its value lies in the training interval
+    ``[lower, upper]``; a tailored AdaBoost picks a small ensemble that
+    rejects permuted labelings.
 
     Parameters
     ----------
     markers : str, sequence of str, MarkerModel or None, default=None
-        The marker model whose markers the columns hold, in order (three
-        columns x, y, z per marker). ``None`` names the column triplets
-        ``m0, m1, ...`` and takes the vertical axis from ``vertical_axis``
-        (default z).
+        The marker model of the columns (three, x y z, per marker).
+        ``None``: markers ``m0, m1, ...`` with axis ``vertical_axis``.
     vertical_axis : {'x', 'y', 'z'}, int or None, default=None
-        The axis pointing up, used by height differences, elevations and the
-        horizontal chirality. ``None`` keeps the marker model's axis.
+        The axis pointing up (height differences, elevations, chirality).
+        ``None`` keeps the marker model's axis.
     feature_kinds : {'scale-free', 'all'} or list of str, default='scale-free'
-        Which geometric functions build the pool: any of ``'distance'``,
+        The geometric functions of the pool, any of ``'distance'``,
         ``'height_difference'``, ``'elevation'``, ``'angle'``,
         ``'horizontal_chirality'``, ``'similarity_ratio'``, ``'signed_volume'``.
-        ``'scale-free'`` is all but the two that are in millimetres
-        (distance, height difference): measured on the gait-mcgill people,
-        raw distances learnt on adults reject every frame of a child, the
-        scale-free kinds do not. Without a chirality kind the verifier cannot
-        tell a labeling from its left-right mirror.
+        ``'scale-free'``, all but the two in millimetres, carries over
+        between people of other sizes (see :ref:`design_decisions`).
     tolerance : float, default=1.0
-        Widening of every interval on both sides by ``tolerance * (upper -
-        lower)`` of the training values. ``0`` is the paper's strict min/max:
-        it accepts every training labeling but rejects many frames of people
-        of other sizes; larger values accept more new people and more wrong
-        labelings (the selection then needs more features to reach the target).
+        Every interval widened on both sides by ``tolerance * (upper -
+        lower)``. ``0`` is the paper's strict min/max; wider accepts more
+        new people and more wrong labelings.
     interval_quantile : float in [0, 0.5), default=0.0
-        Build intervals from the ``q`` and ``1 - q`` quantiles of the training
-        values instead of min and max, so a few outlying (mislabeled) training
-        frames do not stretch them. ``0`` keeps min / max.
+        Intervals from the ``q`` and ``1 - q`` quantiles (``0``: min and
+        max), so that a few mislabeled training frames do not stretch them.
     target_false_acceptance : float in [0, 1), default=1e-3
-        Selection stops once at most this share of the training negatives is
-        still accepted by the ensemble.
+        Selection stops once at most this share of the training negatives
+        is still accepted.
     max_features : int, default=100
         Most weak classifiers to select.
     min_group_acceptance : float in [0, 1], default=0.99
-        Used when ``fit`` gets ``groups`` (the person of every row): a feature
-        may join the ensemble only if, for every training person, the
-        interval built from the *other* people (tolerance included) accepts at
-        least this share of that person's correct labelings. It keeps out
-        features that tell people apart (a wand placed higher on one thigh)
-        rather than labelings, which is what rejects whole new people.
+        With ``groups`` in ``fit``: a feature joins only if, for every
+        person, the interval from the other people accepts this share of
+        that person's correct labelings, which keeps out features that tell
+        people apart rather than labelings.
     batch_size : int, default=256
-        Negatives presented between two selections (the paper's "after a
-        number of incorrect observations is processed").
+        Negatives presented between two selections (the paper's Sec. 3.3).
     random_state : int, RandomState instance or None, default=None
         Order in which the negatives are presented.
     n_jobs : int or None, default=None
-        Threads for the feature kernels (``None`` means 1, ``-1`` all cores).
-        Results do not depend on it.
+        Threads for the feature kernels; results do not depend on it.
 
     Attributes
     ----------
     classes_ : ndarray of shape (2,)
-        Class labels; ``classes_[1]`` (1 for 0/1 targets) is "correct labeling".
-    n_features_in_ : int
-        Number of columns, ``3 * n_markers``.
-    marker_names_ : tuple of str
-        The markers of the columns.
-    vertical_axis_ : int
-        The vertical axis as 0, 1 or 2.
+        ``classes_[1]`` (1 for 0/1 targets) is "correct labeling".
+    marker_names_, vertical_axis_, n_features_in_ : tuple of str, int, int
     feature_pool_ : FeaturePool
-        Every candidate feature (kind and marker tuple).
-    interval_lower_, interval_upper_ : ndarray of shape (n_pool_features,)
-        Intervals of every pool feature (``-inf``/``+inf`` where no positive
-        could evaluate it; such features never select).
+        Every candidate feature, with ``interval_lower_``, ``interval_upper_``.
     selected_features_ : ndarray of shape (n_selected,)
-        Indices into the pool, in order of selection.
-    feature_kinds_ : ndarray of shape (n_selected,), int64
-    feature_markers_ : ndarray of shape (n_selected, 4), int64
-        Marker indices of every selected feature (``-1`` in unused slots).
-    feature_lower_, feature_upper_ : ndarray of shape (n_selected,)
-    feature_weights_ : ndarray of shape (n_selected,)
-        Weights (scores) of the selected weak classifiers. These five arrays
-        are what the tree-search kernel reads.
-    features_ : pandas.DataFrame
-        The same selection for people: kind, markers, lower, upper, weight,
-        and the share of training negatives still accepted after it joined.
+        Indices into the pool, in order of selection, with
+        ``feature_kinds_``, ``feature_markers_`` (``-1`` in unused slots),
+        ``feature_lower_``, ``feature_upper_``, ``feature_weights_``: what
+        the search kernels read; ``features_`` is the same as a DataFrame.
     training_false_acceptance_ : float
-        Share of training negatives the final ensemble accepts.
-    n_indistinguishable_negatives_ : int
-        Training negatives that no usable weak classifier rejects (too few
-        markers present, or permuted points that coincide); the target
-        applies to the others.
-    distinguishable_false_acceptance_ : float
-        Share of the other negatives the final ensemble accepts.
+        Share of training negatives the final ensemble accepts (see also
+        ``distinguishable_false_acceptance_``, ``n_indistinguishable_negatives_``).
 
     See Also
     --------
-    sklearn_mocap.verifier.make_verifier_table : Positives and permuted negatives from marker arrays.
-
-    References
-    ----------
-    .. [1] J.L. Jiménez Bascones, M. Graña, J.M. López-Guede, "Robust labeling
-       of human motion markers in the presence of occlusions",
-       Neurocomputing 353, 2019.
+    make_verifier_table : Positives and permuted negatives from marker arrays.
 
     Examples
     --------

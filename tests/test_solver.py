@@ -17,13 +17,21 @@ from sklearn_mocap.frames import frames_to_csr, markers_to_frames
 from sklearn_mocap.simulation import add_ghosts, occlude, random_rigid_motion
 from sklearn_mocap.markers import HELEN_HAYES
 from sklearn_mocap.solver import (
+    CompletionSolver,
     PartialSolver,
-    _placed_copies,
     climb_completion_order,
     closing_schedule,
     fit_search_order,
 )
+from sklearn_mocap.solver._augmentation import _placed_copies
 from sklearn_mocap.verifier import GeometricAdaBoostVerifier
+
+
+def _completion(solver, **stages):
+    """A copy of a fitted solver inside a CompletionSolver with the stages' parameters ``stages``."""
+    import copy
+
+    return CompletionSolver._around(copy.deepcopy(solver), **stages)
 
 
 def _verifier(**params):
@@ -293,7 +301,7 @@ def test_climbed_search_orders_only_change_speed(occlusion_solver, people, split
     points, offsets = frames_to_csr(occluded)
     search = dict(points=points, offsets=offsets, mask=np.ones(len(points), dtype=np.bool_),
                   fixed=np.full((len(occluded), 15), -1, dtype=np.int64), tie_break=False, relax=False)
-    assert solver._complete_csr(**search).nodes.sum() < plain._complete_csr(**search).nodes.sum()
+    assert solver._completion()._complete_csr(**search).nodes.sum() < plain._completion()._complete_csr(**search).nodes.sum()
 
 
 def test_hit_rates_of_an_occlusion_tolerant_solver_count_the_labels_it_gives(occlusion_solver, people, split):
@@ -372,7 +380,7 @@ def test_real_frames_missing_a_marker_rarely_get_a_wrong_answer(gait_mcgill):
 
 
 def test_mining_clouds_carry_each_frames_own_clutter():
-    from sklearn_mocap.solver import _MAX_CLUTTER, _mining_frames
+    from sklearn_mocap.solver._augmentation import _MAX_CLUTTER, _mining_frames
 
     rng = np.random.RandomState(0)
     arrays = rng.normal(size=(6, 4, 3)) * 100
@@ -409,11 +417,11 @@ def test_frames_over_the_node_budget_are_searched_again_with_forward_checking(so
     points, offsets = frames_to_csr(frames, check=False)
     search = dict(points=points, offsets=offsets, mask=np.ones(len(points), dtype=np.bool_),
                   fixed=np.full((len(frames), 15), -1, dtype=np.int64), max_occluded=15)
-    unlimited = copy.deepcopy(solver).set_params(node_budget=10**8)
+    unlimited = _completion(solver, node_budget=10**8)
     want = unlimited.complete(frames, max_occluded=15)
     # A budget that half of these frames exceed without the fallback.
     plain = unlimited._complete_csr(**search, forward_fallback=False)
-    small = copy.deepcopy(solver).set_params(node_budget=int(np.median(plain.nodes)), forward_fallback=True)
+    small = _completion(solver, node_budget=int(np.median(plain.nodes)), forward_fallback=True)
     given_up = small._complete_csr(**search, forward_fallback=False).budget_exceeded
     rescued = small._complete_csr(**search).budget_exceeded
     assert given_up.sum() >= len(frames) // 3
@@ -438,8 +446,8 @@ def test_a_point_of_another_marker_set_next_to_a_marker_is_decided_by_fit(solver
     near = [f[t == toe] + rng.normal(scale=16 / np.sqrt(3), size=(1, 3)) for f, t in zip(frames, truth)]
     frames = [np.vstack([f, p]) for f, p in zip(frames, near)]
     decoy = [np.r_[np.zeros(len(t), bool), True] for t in truth]
-    agreed = copy.deepcopy(solver).set_params(max_solutions=64)
-    decided = copy.deepcopy(solver).set_params(max_solutions=64, tie_break_margin=0.05)
+    agreed = _completion(solver, max_solutions=64)
+    decided = _completion(solver, max_solutions=64, tie_break_margin=0.05)
 
     def toe_labels(labels):
         right = np.mean([(lab[~d] == toe).any() for lab, d in zip(labels, decoy)])
@@ -452,7 +460,7 @@ def test_a_point_of_another_marker_set_next_to_a_marker_is_decided_by_fit(solver
     assert right_chosen > right_plain + 0.4
     assert wrong_chosen < 0.1 * right_chosen
     # Without all of a frame's best labelings stored, nothing is decided.
-    few = copy.deepcopy(solver).set_params(tie_break_margin=0.05)
+    few = _completion(solver, tie_break_margin=0.05)
     points, offsets = frames_to_csr(frames, check=False)
     result = few._complete_csr(points, offsets, np.ones(len(points), dtype=np.bool_),
                                np.full((len(frames), 15), -1, dtype=np.int64), max_occluded=15)
@@ -468,8 +476,8 @@ def test_labelings_of_different_markers_that_place_every_point_are_decided_by_th
     arrays = occlude(people.marker_arrays[test][::4], 4, random_state=2)
     frames, truth = markers_to_frames(arrays, random_state=3)
     search = dict(max_solutions=64, forward_fallback=True, forward_node_budget=10**6)
-    plain = copy.deepcopy(solver).set_params(**search)
-    decided = copy.deepcopy(solver).set_params(**search, occlusion_tie_break_margin=0.2)
+    plain = _completion(solver, **search)
+    decided = _completion(solver, **search, occlusion_tie_break_margin=0.2)
     assert solver.check_mean_.shape == solver.check_std_.shape == solver.verifier_.feature_kinds_.shape
 
     def counts(labels):
@@ -515,17 +523,17 @@ def test_a_true_labeling_just_outside_an_interval_is_found_by_the_relaxed_search
     # Every interval wider by what that check needs, or only that one check allowed to miss by it.
     for settings in ({"relaxed_margin": 1.01 * need[f]},
                      {"relaxed_margin": 1e-6, "relaxed_outlier_margin": 1.01 * need[f]}):
-        relaxed = copy.deepcopy(narrow).set_params(**settings).complete(frames, max_occluded=15)
+        relaxed = _completion(narrow, **settings).complete(frames, max_occluded=15)
         assert _exactly_right(relaxed, truth)[failing].mean() > 0.9
         for first, second, t in zip(plain, relaxed, truth):
             labeled = first >= 0
             np.testing.assert_array_equal(second[labeled], first[labeled])  # the first search's labels stand
             assert (second[~labeled & (second >= 0)] == t[~labeled & (second >= 0)]).all()
-    tiny = copy.deepcopy(narrow).set_params(relaxed_margin=1e-6).complete(frames, max_occluded=15)
+    tiny = _completion(narrow, relaxed_margin=1e-6).complete(frames, max_occluded=15)
     assert _exactly_right(tiny, truth)[failing].mean() < 0.5  # the outlier, not the tiny margin, found them
     # Frames the first search labeled in full are not extended.
     points, offsets = frames_to_csr(frames, check=False)
-    result = copy.deepcopy(narrow).set_params(relaxed_margin=1.01 * need[f])._complete_csr(
+    result = _completion(narrow, relaxed_margin=1.01 * need[f])._complete_csr(
         points, offsets, np.ones(len(points), dtype=np.bool_), np.full((len(frames), 15), -1, dtype=np.int64),
         max_occluded=15,
     )
@@ -535,22 +543,17 @@ def test_a_true_labeling_just_outside_an_interval_is_found_by_the_relaxed_search
 def test_a_solver_saved_before_its_newer_parameters_loads_with_their_old_behaviour(solver, held_out):
     frames, _ = held_out
     state = solver.__getstate__()
-    for name in ("forward_fallback", "forward_node_budget", "tie_break_margin", "scale_augmentation", "relaxed_margin",
-                 "relaxed_outlier_margin", "occlusion_tie_break_margin", "placement_augmentation", "check_mean_", "check_std_"):
+    for name in ("scale_augmentation", "placement_augmentation", "check_mean_", "check_std_"):
         del state[name]
     old = PartialSolver.__new__(PartialSolver)
     old.__setstate__(state)
     params = old.get_params()
-    assert params["tie_break_margin"] is None and params["forward_fallback"] is False
-    assert params["scale_augmentation"] is None and params["forward_node_budget"] is None
-    assert params["relaxed_margin"] is None and params["relaxed_outlier_margin"] is None
-    assert params["occlusion_tie_break_margin"] is None and params["placement_augmentation"] is None
+    assert params["scale_augmentation"] is None and params["placement_augmentation"] is None
     clone(old)
     for got, want in zip(old.complete(frames), solver.complete(frames)):
         np.testing.assert_array_equal(got, want)
     # Without the checks' training moments the margin has nothing to weigh: no tie is decided that way.
-    old.set_params(occlusion_tie_break_margin=0.2)
-    for got, want in zip(old.complete(frames), solver.complete(frames)):
+    for got, want in zip(_completion(old, occlusion_tie_break_margin=0.2).complete(frames), solver.complete(frames)):
         np.testing.assert_array_equal(got, want)
 
 

@@ -11,9 +11,8 @@ The per-frame search loops (``_search_into``, ``_complete_into``,
 ``_pair_mask`` ...) are compiled with ``_nrt=False``: without Numba's runtime
 they take arrays as borrowed and count no references. With it, every call of
 a helper that takes arrays (``inline="always"`` ones included) costs atomic
-increments and decrements of their reference counts: on gait-mcgill frames
-with 4 occlusions about 45 % of the completion search's time (``perf``), and
-the search ran 2.1 times faster without them (same nodes, same labels). Such
+increments and decrements of their reference counts, a large share of the
+completion search's time (see the user guide's design decisions). Such
 a function allocates nothing (no ``np.empty``, no ``argsort``); its buffers
 come from the batch function that calls it, which keeps the runtime.
 """

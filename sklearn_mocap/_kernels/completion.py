@@ -27,10 +27,7 @@ unassigned), and looks for the labelings with the most markers assigned:
   just enough, the marker at hand must take such a point: it is not
   declared occluded). A marker wrongly declared
   occluded leaves its point to markers that cannot take it: that branch
-  ends at once instead of at the last depth (gait-mcgill frames with 4
-  occlusions: 13,193 nodes a frame without domains, 1,994 with them and
-  the points one marker alone can take, 508 in the order the solver
-  climbs for such frames, same labels:
+  ends at once instead of at the last depth (how many nodes that saves:
   ``benchmarks/results/completion.md``). A depth then
   tries its domain's points, lowest index first, instead of a window;
 * the answer is what every best labeling agrees on (the labeling matrix's
@@ -145,9 +142,8 @@ def marker_partners(kinds, tuples, n_markers):
 
     The forward-checking kernel's :func:`~sklearn_mocap._kernels.forward.pair_links`
     lists the same checks one by one; grouped by partner, a domain is
-    narrowed once per marker placed instead of once per check (on gait-mcgill
-    4-occlusion frames the domains built on ``pair_links`` ran about a fifth
-    slower, same nodes and labels).
+    narrowed once per marker placed instead of once per check, which is
+    faster for the same nodes and labels.
     """
     n_features = kinds.shape[0]
     shared = np.zeros((n_markers, n_markers), dtype=np.int64)
@@ -654,7 +650,7 @@ def complete_batch_with_outliers(
     wider ``outer_lower``, ``outer_upper`` is an *outlier*; a labeling may
     have up to ``max_outliers`` of them (fixed labels' own checks included)
     and still count. With ``max_outliers=0`` this is :func:`complete_batch`.
-    The relaxed search of :class:`~sklearn_mocap.solver.PartialSolver`
+    The relaxed search of :class:`~sklearn_mocap.solver.CompletionSolver`
     uses it: a true labeling of a person unlike the training people often
     misses just one check, by more than the intervals' margin.
     """

@@ -22,14 +22,12 @@ classic constraint-search devices:
   enough points of their own (a largest matching of markers to the points of
   their domains) for the round's number of labeled markers.
 
-On gait-mcgill frames it needs up to 19 times fewer nodes than the
-fixed-order search (which keeps domains of its own over the two-marker
-checks where occlusions are allowed): 19 times on raw clouds, 3 on complete
-frames, about as many on frames with 4 occlusions as that search in the
-order the solver climbs for them. A node costs more (the checks it applies
-ahead): 3-4 times slower on all three (``benchmarks/results/completion.md``). So the solver
-runs it only on the frames that the fixed-order search gives up at its
-budget, and only with ``PartialSolver(forward_fallback=True)``.
+It needs far fewer nodes than the fixed-order search (which keeps domains
+of its own over the two-marker checks where occlusions are allowed), most
+on raw clouds, but a node costs more (the checks it applies ahead; both:
+``benchmarks/results/completion.md``). So it runs only on the frames that
+the fixed-order search gives up at its budget, and only with
+``CompletionSolver(forward_fallback=True)``.
 The iterative deepening on the number of markers declared occluded, the
 fixed labels and the labeling-matrix rule over the best labelings are those
 of :mod:`~sklearn_mocap._kernels.completion`.

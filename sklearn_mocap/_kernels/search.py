@@ -49,8 +49,8 @@ the points that pass the anchor (ratio windows are widened by a relative
 inside it, and it is used only when a rejection by the anchor alone would
 be fatal (always with ``min_score=1``): anchors change the nodes visited
 and the order in which solutions are found, never the set of solutions.
-(Windows on the height of the new point, from height differences, were
-measured too: 3 % fewer nodes, no faster.)
+(Windows on the height of the new point, from height differences, save
+few nodes and no time.)
 """
 
 import numpy as np

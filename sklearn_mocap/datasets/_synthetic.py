@@ -2,8 +2,8 @@
 
 The package's demo, its quick tests and any machine without the real captures
 rely on it, so it is a small kinematic model evaluated in closed form with
-NumPy: 10,000 frames take a fraction of a second, half of it spent shuffling
-the points into frames.
+NumPy, fast enough to draw thousands of frames for a test (much of the time
+goes into shuffling the points into frames).
 
 The walk is built from the feet up, as animators do, so that feet neither
 slide nor sink into the floor:

@@ -20,7 +20,8 @@ from ..frames import check_frames, check_marker_arrays, frames_to_csr
 from ..markers import MarkerModel, get_marker_model
 from ..metrics import labeling_report
 from ..simulation import simulate_frames
-from ..solver import PartialSolver, _mining_frames
+from ..solver import PartialSolver
+from ..solver._augmentation import _mining_frames
 from ..verifier import GeometricAdaBoostVerifier, make_verifier_table
 from ._integration import resolve_proposals
 from ._strategies import STRATEGIES, CandidateResult
@@ -72,86 +73,69 @@ class PartialSolverEnsembleSearch(BaseEstimator):
     """Search for an ensemble of partial solvers that covers the marker model (paper Sec. 4).
 
     ``fit`` splits the labeled frames by person into a part that fits the
-    verifiers and a part that measures hit rates, computes the features,
-    intervals and negatives of the full model once, and lets a search
-    strategy propose marker subsets: each candidate gets a verifier fitted
-    from that shared work and its per-marker hit rates measured on the
-    held-out people with simulated occlusions. ``predict`` runs every solver
-    of the ensemble on every frame and resolves their proposals through the
-    labeling matrix.
+    verifiers and a part that measures hit rates, computes the full model's
+    features, intervals and negatives once, and lets a search strategy
+    propose marker subsets, each fitted from that shared work and measured
+    on the held-out people with simulated occlusions. ``predict`` runs every
+    solver on every frame and resolves their proposals through the labeling
+    matrix.
 
     Parameters
     ----------
     verifier : GeometricAdaBoostVerifier or None, default=None
-        Template cloned for every candidate subset (its ``markers`` and
-        ``random_state`` are set per subset). ``None`` uses
-        ``GeometricAdaBoostVerifier(tolerance=0.3)``: small solvers need
-        tighter intervals than the full model's verifier (measured on the
-        gait-mcgill people: a 5-marker leg solver reaches a 0.93-0.97 hit
-        rate at tolerance 0.3 and 0.91 at 0.6, and answers more often).
+        Template cloned for every candidate subset (``markers`` and
+        ``random_state`` set per subset). ``None``:
+        ``GeometricAdaBoostVerifier(tolerance=0.3)``, since small solvers
+        need tighter intervals than the full model's verifier (see
+        :ref:`design_decisions`).
     strategy : {'greedy-bottom-up', 'greedy-top-down', 'genetic'} or BaseSearchStrategy, default='greedy-bottom-up'
         How candidate subsets are proposed (Algorithm 1, Algorithm 2 or the
         genetic algorithm), or a strategy object of your own.
     target_hit_rate : float or array-like of shape (n_markers,), default=0.9999
-        Target τ_i: a solver's marker is trusted (proposed during labeling)
-        when its hit rate reaches it.
+        Target τ_i: a solver's marker is trusted (proposed) when its hit rate reaches it.
     n_occlusions : int, default=4
-        Hit rates are measured on validation frames with 0 to
-        ``n_occlusions`` markers removed (drawn uniformly per frame), so that
+        Validation frames get 0 to ``n_occlusions`` markers removed, so that
         solvers of every size meet frames they can answer and frames where
         one of their markers is missing.
     validation_size : float in (0, 1), default=0.25
-        Share of people (of frames, without ``groups``) held out to measure
-        hit rates.
+        Share of people (of frames, without ``groups``) held out for hit rates.
     max_solver_size : int or None, default=6
         Largest subset a strategy may propose (``None``: the whole model).
     markers : str, sequence of str or MarkerModel, default='helen-hayes'
     vertical_axis : {'x', 'y', 'z'}, int or None, default=None
-    n_negatives : int, default=4
-        Permuted labelings per training frame (see
-        :func:`~sklearn_mocap.verifier.make_verifier_table`).
-    n_mining_rounds, n_mining_frames : int, default=3, 300
-        Hard-negative mining of every candidate's verifier on training
-        frames with 0 to ``n_occlusions`` markers removed (see
-        :class:`~sklearn_mocap.solver.PartialSolver`).
+    n_negatives, n_mining_rounds : int, default=4, 3
+        Permuted labelings per training frame, and rounds of hard-negative
+        mining (see :class:`~sklearn_mocap.solver.PartialSolver`).
+    n_mining_frames : int, default=300
+        Training frames (0 to ``n_occlusions`` markers removed) mined per round.
     min_answers : int, default=20
-        A candidate that answers fewer validation frames has undefined hit
-        rates and is not trusted.
+        A candidate answering fewer validation frames is not trusted.
     max_validation_frames : int, default=2000
         Validation frames drawn from the held-out people.
-    node_budget : int, default=20_000
-        Search nodes per frame for every solver.
-    min_score : float in (0, 1], default=1.0
-        Passed to every :class:`~sklearn_mocap.solver.PartialSolver`.
+    node_budget, min_score : int, float, default=20_000, 1.0
+        Of every :class:`~sklearn_mocap.solver.PartialSolver`.
     random_state : int, RandomState instance or None, default=None
     n_jobs : int or None, default=None
-        Candidates evaluated in parallel with scikit-learn's ``Parallel``;
-        seeds are fixed per subset before, so results are identical for any
-        ``n_jobs``.
+        Candidates evaluated in parallel (scikit-learn's ``Parallel``); seeds
+        are fixed per subset first, so results do not depend on it.
     verbose : int, default=0
-        1 prints every search round (candidates, how many meet the target,
-        time spent and an estimate of what is left); 2 also every candidate.
+        1 prints every search round, 2 also every candidate.
 
     Attributes
     ----------
     model_ : MarkerModel
     targets_ : ndarray of shape (n_markers,)
     solvers_ : list of PartialSolver
-        The ensemble; every solver has ``subset_``, ``verifier_``,
-        ``order_``, ``hit_rates_`` and ``trusted_`` (its markers that reach
-        the target).
+        The ensemble; ``trusted_`` of each: its markers that reach the target.
     coverage_ : pandas.DataFrame
         Per marker: solvers trusting it, their best hit rate, and the
-        ensemble's labeling on the validation frames (recall, false
-        assignments, false occlusions).
+        ensemble's recall, FA and FO on the validation frames.
     search_history_ : pandas.DataFrame
-        Every evaluated candidate: subset, size, hit rates, answer rate,
-        whether it met the target, fit and measure time.
-    n_candidates_ : int
-        Candidates evaluated.
+        Every evaluated candidate (``n_candidates_`` of them): subset, hit
+        rates, answer rate, whether it met the target, times.
     fit_index_, validation_index_ : ndarray of int
-        Frames of ``X`` that fitted the verifiers, and those (other people
-        where ``groups`` are given) that measured the hit rates.
+        Frames of ``X`` that fitted the verifiers and that measured the hit
+        rates (other people, with ``groups``).
 
     Examples
     --------
