@@ -40,7 +40,7 @@ def _all_features_around(rng, template, scale, n_copies=30):
     return kinds, tuples, lo, hi, np.arange(n_markers, dtype=np.int64), np.arange(kinds.size, dtype=np.int64)
 
 
-#: Both kernels give the same answers; PartialSolver(forward_fallback=True) runs the second where the first runs out.
+#: Both kernels give the same answers; CompletionSolver(forward_fallback=True) runs the second where the first runs out.
 KERNELS = pytest.mark.parametrize("kernel", [complete_batch, complete_batch_forward], ids=["fixed-order", "forward"])
 
 

@@ -34,10 +34,14 @@ def people():
     return make_synthetic_gait(n_people=3, n_frames_per_person=120, random_state=0)
 
 
+#: A pelvis-and-thighs subset: its climb and mining are cheap, and it has ties to break.
+_SUBSET = ["LASI", "RASI", "SACR", "LTHI", "RTHI", "LKNE", "RKNE"]
+
+
 @pytest.fixture(scope="module")
 def template():
-    verifier = GeometricAdaBoostVerifier(feature_kinds="all", target_false_acceptance=1e-4, max_features=300)
-    return PartialSolver(verifier=verifier, max_occluded=15, n_occlusions=3, n_mining_frames=100,
+    verifier = GeometricAdaBoostVerifier(feature_kinds="all", target_false_acceptance=1e-4, max_features=200)
+    return PartialSolver(verifier=verifier, subset=_SUBSET, max_occluded=7, n_occlusions=2, n_mining_frames=80,
                          n_mining_rounds=1, max_solutions=16, random_state=0)
 
 
@@ -53,17 +57,20 @@ def frames(people):
     return frames
 
 
-def test_fit_is_the_solvers_fit_and_keeps_the_parameters(completion, people, template, frames):
-    params = {k: pickle.dumps(v) for k, v in completion.get_params().items()}
-    again = clone(completion)
-    assert {k: pickle.dumps(v) for k, v in again.get_params().items()} == params
-    assert again.fit(people.marker_arrays) is again
-    assert {k: pickle.dumps(v) for k, v in again.get_params().items()} == params
-    assert again.solver_ is not template and not hasattr(template, "verifier_")  # the template stays unfitted
+def test_fit_is_the_solvers_fit_and_keeps_the_parameters(completion, people, template):
+    unfitted = CompletionSolver(template, tie_break_margin=1.0, relaxed_margin=0.03, n_jobs=1)
+    assert {k: pickle.dumps(v) for k, v in completion.get_params().items()} == {
+        k: pickle.dumps(v) for k, v in unfitted.get_params().items()
+    }
+    assert completion.solver_ is not template and not hasattr(template, "verifier_")  # the template stays unfitted
+    assert completion.model_ is completion.solver_.model_ and completion.subset_ is completion.solver_.subset_
+    assert completion.verifier_ is completion.solver_.verifier_
+    # The same fit as the solver's own, draw for draw.
     solver = clone(template).set_params(n_jobs=1).fit(people.marker_arrays)
-    np.testing.assert_array_equal(again.solver_.dense_order_, solver.dense_order_)
-    np.testing.assert_array_equal(again.verifier_.feature_lower_, solver.verifier_.feature_lower_)
-    assert again.model_ is again.solver_.model_ and again.subset_ is again.solver_.subset_
+    for name in ("order_", "dense_order_", "sparse_order_", "check_mean_"):
+        np.testing.assert_array_equal(getattr(completion.solver_, name), getattr(solver, name))
+    np.testing.assert_array_equal(completion.verifier_.feature_lower_, solver.verifier_.feature_lower_)
+    assert clone(completion).get_params()["relaxed_margin"] == 0.03
 
 
 def test_stages_off_give_the_partial_solvers_completion(completion, frames):
@@ -77,9 +84,11 @@ def test_stages_off_give_the_partial_solvers_completion(completion, frames):
 
 
 def test_stage_parameters_take_effect_after_fit(completion, frames):
+    # A budget of one node gives every frame up; the forward fallback then labels them.
+    frames = frames[:6]
     given_up = copy.deepcopy(completion).set_params(node_budget=1)
     assert all((labels < 0).all() for labels in given_up.predict(frames))
-    rescued = copy.deepcopy(given_up).set_params(forward_fallback=True, forward_node_budget=10**6)
+    rescued = given_up.set_params(forward_fallback=True, forward_node_budget=20_000)
     assert sum(int((labels >= 0).sum()) for labels in rescued.predict(frames)) > 0
 
 
