@@ -14,7 +14,7 @@ from .ensemble import PartialSolverEnsembleSearch
 from .labeler import MarkerLabeler
 from .markers import HELEN_HAYES, MarkerModel, get_marker_model
 from .sanity import CaptureMismatchWarning
-from .solver import PartialSolver
+from .solver import CompletionSolver, PartialSolver
 from .verifier import GeometricAdaBoostVerifier
 
 __version__ = "0.1.0.dev0"
@@ -22,6 +22,7 @@ __version__ = "0.1.0.dev0"
 __all__ = [
     "CaptureMismatchWarning",
     "HELEN_HAYES",
+    "CompletionSolver",
     "GeometricAdaBoostVerifier",
     "MarkerLabeler",
     "MarkerModel",
