@@ -146,9 +146,12 @@ def test_empty_and_tiny_frames_are_valid_input(fitted):
     assert fitted.predict([]) == []
 
 
-def test_identical_for_any_n_jobs(people):
-    a = _search(n_jobs=1).fit(people.marker_arrays, groups=people.groups)
-    b = _search(n_jobs=2).fit(people.marker_arrays, groups=people.groups)
+def test_identical_for_any_n_jobs(fitted, people):
+    """The shared fit (one job) and a refit with two jobs on the same people."""
+    train = np.asarray(people.groups) != "synthetic-04"
+    a = fitted
+    assert a.n_jobs in (None, 1)
+    b = _search(n_jobs=2).fit(people.marker_arrays[train], groups=np.asarray(people.groups)[train])
     assert [s.subset_.tolist() for s in a.solvers_] == [s.subset_.tolist() for s in b.solvers_]
     np.testing.assert_array_equal(a.search_history_["max_hit_rate"], b.search_history_["max_hit_rate"])
     for pa, pb in zip(a.predict(people.frames[:50]), b.predict(people.frames[:50])):

@@ -139,29 +139,22 @@ def test_n_jobs_does_not_change_the_result(solver, held_out):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
 
 
-def test_fit_does_not_depend_on_n_jobs(people, split):
-    train, _ = split
-    params = dict(verifier=_verifier(max_features=60), subset=["LASI", "RASI", "SACR", "LTHI", "RTHI"],
-                  n_mining_frames=100, random_state=0)
-    a = PartialSolver(n_jobs=1, **params).fit(people.marker_arrays[train])
-    b = PartialSolver(n_jobs=2, **params).fit(people.marker_arrays[train])
-    np.testing.assert_array_equal(a.order_, b.order_)
-    np.testing.assert_array_equal(a.close_idx_, b.close_idx_)
-    np.testing.assert_array_equal(a.verifier_.selected_features_, b.verifier_.selected_features_)
-
-
-def test_clone_and_pickle_round_trip(solver, people, split, held_out):
+def test_clone_pickle_and_a_refit_with_other_n_jobs_reproduce_the_fit(solver, people, split, held_out):
+    """A pickled solver predicts the same; a clone is unfitted, and refitting it, with any n_jobs, reproduces the fit."""
     frames, _ = held_out
     train, _ = split
     restored = pickle.loads(pickle.dumps(solver))
     for got, want in zip(restored.predict(frames), solver.predict(frames)):
         np.testing.assert_array_equal(got, want)
-    # A clone is unfitted with the same parameters; refitting reproduces the fit.
-    small = PartialSolver(verifier=_verifier(max_features=60), subset=["LASI", "RASI", "SACR", "LTHI"],
-                          n_mining_frames=100, random_state=0).fit(people.marker_arrays[train])
+    small = PartialSolver(verifier=_verifier(max_features=60), subset=["LASI", "RASI", "SACR", "LTHI", "RTHI"],
+                          n_mining_frames=100, n_jobs=1, random_state=0).fit(people.marker_arrays[train])
     twin = clone(small)
     assert not hasattr(twin, "verifier_")
-    twin.fit(people.marker_arrays[train])
+    assert twin.get_params()["n_jobs"] == 1
+    twin.set_params(n_jobs=2).fit(people.marker_arrays[train])
+    np.testing.assert_array_equal(twin.order_, small.order_)
+    np.testing.assert_array_equal(twin.close_idx_, small.close_idx_)
+    np.testing.assert_array_equal(twin.verifier_.selected_features_, small.verifier_.selected_features_)
     for got, want in zip(twin.predict(frames), small.predict(frames)):
         np.testing.assert_array_equal(got, want)
 

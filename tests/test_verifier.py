@@ -249,9 +249,9 @@ def test_nothing_evaluable_scores_one(small_fit):
 # --- Tolerance and quantile intervals ---------------------------------------------------------
 
 
-def test_tolerance_widens_intervals_and_accepts_more(synthetic):
+def test_tolerance_widens_intervals_and_accepts_more(synthetic, synthetic_verifier):
     strict = _fit_synthetic(synthetic, tolerance=0.0)
-    default = _fit_synthetic(synthetic)  # tolerance=1.0
+    default = synthetic_verifier  # tolerance=1.0
     wide = _fit_synthetic(synthetic, tolerance=3.0)
     finite = np.isfinite(strict.interval_lower_)
     width = [v.interval_upper_[finite] - v.interval_lower_[finite] for v in (strict, default, wide)]
