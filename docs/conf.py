@@ -100,6 +100,9 @@ sphinx_gallery_conf = {
     "backreferences_dir": os.path.join("generated", "backreferences"),
     "show_memory": False,
     "min_reported_time": 1,
+    # With ``sphinx-build -j N`` the examples run in N processes (tests/test_docs.py
+    # builds with -j 2); a plain build runs them one after the other.
+    "parallel": True,
     # Every example runs; a failing one fails the build at the end.
     "abort_on_example_error": False,
     "only_warn_on_example_error": False,

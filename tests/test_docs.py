@@ -7,7 +7,8 @@
   every entry of every public module's ``__all__``.
 * ``test_docs_build`` builds the HTML documentation with ``sphinx -W
   --keep-going`` (warnings are errors) from a copy of ``docs/`` in a temporary
-  folder, running the example gallery (one to three minutes on two cores).
+  folder, running the example gallery, in two processes (``-j 2``; the
+  gallery follows it, ``parallel=True`` in ``docs/conf.py``).
   It needs ``sphinx``, ``numpydoc``, ``sphinx_gallery`` and ``matplotlib``
   (``pip install ".[docs]"``) and is skipped without them; deselect it with
   ``-k "not docs_build"``. ``SKLEARN_MOCAP_DOCS_NO_GALLERY=1`` builds without
@@ -95,7 +96,9 @@ def test_docs_build(tmp_path):
     figures.mkdir(parents=True)
     for png in (DOCS.parent / "benchmarks" / "results").glob("*.png"):
         shutil.copy(png, figures)
-    command = [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html"]
+    # Two processes read and write the pages and run the gallery's examples (docs/conf.py:
+    # sphinx-gallery's parallel=True follows -j), one per core of a developer's laptop or CI.
+    command = [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-j", "2", "-b", "html"]
     if os.environ.get("SKLEARN_MOCAP_DOCS_NO_GALLERY"):
         command += ["-D", "plot_gallery=0"]
     command += [str(source), str(tmp_path / "html")]
