@@ -54,3 +54,48 @@ def gait_mcgill():
             f"{GAIT_MCGILL_ENV} or place them at ../shared/data/gait-mcgill"
         )
     return path
+
+
+# --- Fitted models shared by the whole session ----------------------------------------------
+#
+# A fit is the slow part of most tests. A test that only reads a fitted model takes it from a
+# fixture below (fitted once per session) instead of fitting its own; a test that changes the
+# model's parameters takes a fresh copy (``fitted_labeler_small`` loads one per test).
+
+#: The five people whose straight walk (one trial each) trains ``real_labeler_file``.
+REAL_TRAIN_PEOPLE = ("HC030A", "HC031A", "HC032A", "HC036A", "HC038A")
+
+
+def straight_walk(root, person):
+    """Path of ``person``'s straight-walking trial in the gait-mcgill folder ``root``."""
+    return sorted((Path(root) / person / "Straight").glob("*.c3d"))[0]
+
+
+@pytest.fixture(scope="session")
+def real_labeler_file(gait_mcgill, tmp_path_factory):
+    """A labeler trained by ``sklearn-mocap train`` on the straight walks of ``REAL_TRAIN_PEOPLE``; its file.
+
+    The command line's defaults (completion pass on, ``completion_mode='alone'``,
+    forward fallback and relaxed search on) with a tiny ensemble search
+    (``--max-solver-size 2 --max-candidates 2``): at a target of 0.99 no partial
+    solver of these people qualifies anyway, so the completion pass does all the
+    labeling. Real people the fit never saw: HC033A, HC044A, HC050A, HC055A, ...
+    Fitted once per session; read it through ``fitted_labeler_small``, or pass
+    the path to ``label``/``evaluate``.
+    """
+    from sklearn_mocap.cli import main
+
+    model = tmp_path_factory.mktemp("real-labeler") / "model.joblib"
+    trials = [str(straight_walk(gait_mcgill, p)) for p in REAL_TRAIN_PEOPLE]
+    code = main(["train", *trials, "-o", str(model), "--max-candidates", "2", "--max-solver-size", "2",
+                 "--target-hit-rate", "0.99", "--n-jobs", "2"])
+    assert code == 0 and model.is_file()
+    return model
+
+
+@pytest.fixture
+def fitted_labeler_small(real_labeler_file):
+    """A fresh copy of the session's real-data labeler (``real_labeler_file``): set its parameters freely."""
+    import joblib
+
+    return joblib.load(real_labeler_file)

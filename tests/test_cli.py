@@ -13,7 +13,20 @@ from sklearn_mocap._warmup import warm_completion_kernels
 from sklearn_mocap.cli import main
 
 
-def test_demo_fits_labels_and_prints_the_table(capsys):
+def test_demo_fits_labels_and_prints_the_table_with_the_kernels_its_warmup_compiled(capsys):
+    """The demo fits, labels and prints its table; its second process compiles the kernels it calls.
+
+    The kernel warm-up (what the demo's second process runs) compiles the
+    completion pass's kernels for the demo's argument types: a kernel warmed
+    with other types (a read-only array, another integer width) would compile
+    a second signature in the demo, and the warm-up would save nothing. One
+    demo run checks both (it was two runs, one per claim).
+    """
+    warm_completion_kernels(2)
+    kernels = (complete_batch_forward, complete_batch_with_outliers, tie_break_batch, occlusion_tie_break_batch,
+               feature_moments)
+    warmed = {k.__name__: set(k.signatures) for k in kernels}
+    assert all(warmed.values()), warmed  # the warm-up reaches every one, the forward fallback too
     code = main(["demo", "--people", "4", "--held-out", "1", "--frames", "80", "--max-solver-size", "4",
                  "--max-candidates", "8", "--target-hit-rate", "0.9"])
     out = capsys.readouterr().out
@@ -22,23 +35,6 @@ def test_demo_fits_labels_and_prints_the_table(capsys):
     for marker in ("LASI", "RTOE", "Average", "Overall"):
         assert marker in out
     assert "held-out frames" in out and "frames/s" in out
-
-
-def test_kernel_warmup_compiles_the_signatures_the_demo_calls(capsys):
-    """The demo's second process compiles the completion pass's kernels for the demo's argument types.
-
-    A kernel warmed with other types (a read-only array, another integer
-    width) would compile a second signature in the demo, and the warm-up
-    would save nothing.
-    """
-    warm_completion_kernels(2)
-    kernels = (complete_batch_forward, complete_batch_with_outliers, tie_break_batch, occlusion_tie_break_batch,
-               feature_moments)
-    warmed = {k.__name__: set(k.signatures) for k in kernels}
-    assert all(warmed.values()), warmed  # the warm-up reaches every one, the forward fallback too
-    assert main(["demo", "--people", "4", "--held-out", "1", "--frames", "60", "--max-solver-size", "3",
-                 "--max-candidates", "4"]) == 0
-    capsys.readouterr()
     assert {k.__name__: set(k.signatures) for k in kernels} == warmed
 
 
@@ -56,9 +52,9 @@ def test_module_entry_point_shows_help():
 
 # --- train / label / evaluate on real trials -------------------------------------------
 
-# Five people, one walk each: a small model, quick to fit, that the completion pass carries
-# (with these search limits the ensemble keeps no partial solver).
-TRAIN_PEOPLE = ["HC030A", "HC031A", "HC032A", "HC036A", "HC038A"]
+# The model every test below reads: conftest's ``real_labeler_file``, trained by ``train`` on five
+# people's straight walks (with its search limits the ensemble keeps no partial solver, so the
+# completion pass carries the labeling). HC033A and HC055A are people it never saw.
 
 
 def _trial(root, person):
@@ -66,17 +62,11 @@ def _trial(root, person):
     return sorted((root / person / "Straight").glob("*.c3d"))[0]
 
 
-@pytest.fixture(scope="module")
-def trained(gait_mcgill, tmp_path_factory):
+@pytest.fixture
+def trained(real_labeler_file, gait_mcgill):
     from pathlib import Path
 
-    root = Path(gait_mcgill)
-    model = tmp_path_factory.mktemp("cli") / "model.joblib"
-    trials = [str(_trial(root, p)) for p in TRAIN_PEOPLE]
-    code = main(["train", *trials, "-o", str(model), "--max-candidates", "8", "--max-solver-size", "4",
-                 "--target-hit-rate", "0.99"])
-    assert code == 0 and model.is_file()
-    return model, root
+    return real_labeler_file, Path(gait_mcgill)
 
 
 @pytest.mark.real_data
