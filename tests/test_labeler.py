@@ -198,13 +198,19 @@ def test_clone_pickle_and_joblib_give_identical_predictions(fitted, held_out, tm
             np.testing.assert_array_equal(a, b)
 
 
-def test_n_jobs_does_not_change_the_result(people, split, held_out):
+@pytest.fixture(scope="module")
+def light_third(people, split):
+    """Every third training frame and a ``_light`` labeler fitted on them (one job): ``(frames, labels, groups, fitted)``."""
     train, _, groups = split
+    frames = [people.frames[i] for i in train[::3]]
+    labels = [people.labels[i] for i in train[::3]]
+    return frames, labels, groups[train[::3]], _light(n_jobs=1).fit(frames, labels, groups=groups[train[::3]])
+
+
+def test_n_jobs_does_not_change_the_result(light_third, held_out):
     frames, _ = held_out
-    fit_frames = [people.frames[i] for i in train[::4]]
-    fit_labels = [people.labels[i] for i in train[::4]]
-    one = _quick(n_jobs=1).fit(fit_frames, fit_labels, groups=groups[train[::4]])
-    two = _quick(n_jobs=2).fit(fit_frames, fit_labels, groups=groups[train[::4]])
+    fit_frames, fit_labels, fit_groups, one = light_third
+    two = _light(n_jobs=2).fit(fit_frames, fit_labels, groups=fit_groups)
     many = frames * 2  # several chunks, so predict goes through Parallel
     for a, b in zip(one.predict(many), two.predict(many)):
         np.testing.assert_array_equal(a, b)
@@ -237,11 +243,12 @@ def test_pipelines_from_clouds(fitted, people, split):
     pipe.fit(frames[::3], [people.labels[i] for i in train[::3]], markerlabeler__groups=groups[train[::3]])
     table = pipe.transform(frames[:4])
     assert table.shape == (4, 45) and not np.isnan(table).any()  # the imputer filled the occluded markers
-    # A fitted labeler frozen in front of a classifier of the frames (here: which person).
-    person = groups[train]
+    # A fitted labeler frozen in front of a classifier of the frames (here: which person),
+    # on the same third of the training frames.
+    person = groups[train[::3]]
     clf = make_pipeline(FrozenEstimator(fitted), SimpleImputer(), LogisticRegression(max_iter=2000))
-    clf.fit(frames, person)
-    assert clf.score(frames, person) > 0.5
+    clf.fit(frames[::3], person)
+    assert clf.score(frames[::3], person) > 0.5
 
 
 def test_labeling_spreads_over_a_dask_cluster(fitted, held_out):
@@ -257,19 +264,16 @@ def test_labeling_spreads_over_a_dask_cluster(fitted, held_out):
         np.testing.assert_array_equal(a, b)
 
 
-def test_clutter_negatives_use_the_training_frames_other_points(people, split):
+def test_clutter_negatives_use_the_training_frames_other_points(people, split, light_third):
     """Points labeled -1 in the training frames teach the completion solver, unless switched off."""
     train, test, groups = split
     rng = np.random.RandomState(0)
     arrays = people.marker_arrays[train][::3]
-    frames = [people.frames[i] for i in train[::3]]
-    labels = [people.labels[i] for i in train[::3]]
+    frames, labels, g, clean = light_third  # fitted without the other points
     # Another marker set: a point 30 mm from each foot's toe marker in every frame.
     toes = [people.marker_names.index(n) for n in ("LTOE", "RTOE")]
     cluttered = [np.r_[f, a[toes] + rng.normal(scale=30, size=(2, 3))] for f, a in zip(frames, arrays)]
     cluttered_labels = [np.r_[lab, [-1, -1]] for lab in labels]
-    g = groups[train[::3]]
-    clean = _light().fit(frames, labels, groups=g)
     off = _light(clutter_negatives=False).fit(cluttered, cluttered_labels, groups=g)
     on = _light().fit(cluttered, cluttered_labels, groups=g)
     test_frames = [people.frames[i] for i in test[::10]]
@@ -295,32 +299,26 @@ def test_completion_solver_accepts_every_training_person(fitted, people, split):
 
 
 @pytest.mark.real_data
-def test_completion_on_real_people_not_trained_on(gait_mcgill):
+def test_completion_on_real_people_not_trained_on(gait_mcgill, fitted_labeler_small):
     """Raw clouds and 4-occlusion frames of two real people the fit never saw.
 
-    Five people's straight walks (every other frame) with their other
-    recorded points, a small search. Measured (seed 0, 134 frames each,
-    2026-12-19): raw clouds FA 0.00 %, recall 100 %; 4 occlusions FA 0.97 %,
-    recall 97.4 % (93.3 % without the tie break between labelings of
-    different markers: it adds 62 labels, 61 right), where this small
-    ensemble alone labels under 1 %.
+    The session's real-data labeler (conftest's ``real_labeler_file``: five
+    people's straight walks, a tiny ensemble search, so the completion pass
+    labels), on every third frame of two other people's straight walks with
+    their other recorded points.
     """
     from sklearn_mocap.datasets import load_gait
 
-    train_people = ["HC030A", "HC031A", "HC032A", "HC033A", "HC036A"]
-    data = load_gait(gait_mcgill, trial_types=("Straight",), subjects=train_people + ["HC044A", "HC050A"])
-    groups = np.asarray(data.groups)
-    train = np.flatnonzero(np.isin(groups, train_people))[::2]
-    test = np.flatnonzero(~np.isin(groups, train_people))[::3]
-    labeler = MarkerLabeler(strategy=GreedyBottomUp(max_candidates=12), max_solver_size=5, target_hit_rate=0.99,
-                            random_state=0, n_jobs=2)
-    labeler.fit([data.frames[i] for i in train], [data.labels[i] for i in train], groups=groups[train])
+    data = load_gait(gait_mcgill, trial_types=("Straight",), subjects=["HC044A", "HC050A"])
+    test = np.arange(len(data.frames))[::3]
+    labeler = fitted_labeler_small
     raw, raw_truth = [data.frames[i] for i in test], [data.labels[i] for i in test]
     arrays = data.marker_arrays[test]
     complete = ~np.isnan(arrays[:, :, 0]).any(axis=1)
     occluded, occluded_truth = simulate_frames(arrays[complete], n_occlusions=4, random_state=0)
-    for frames, truth, least_recall in ((raw, raw_truth, 0.1), (occluded, occluded_truth, 0.5)):
-        labels = labeler.predict(frames)
+    given = {}
+    for name, frames, truth, least_recall in (("raw", raw, raw_truth, 0.1), ("occluded", occluded, occluded_truth, 0.5)):
+        given[name] = labels = labeler.predict(frames)
         # Every input point comes back once; few wrong labels among many right ones.
         assert [len(lab) for lab in labels] == [len(f) for f in frames]
         assert false_assignment_rate(truth, labels) < 0.02
@@ -328,12 +326,11 @@ def test_completion_on_real_people_not_trained_on(gait_mcgill):
     # The tie break between labelings of different markers that place every point: more of the occluded
     # frames' markers, the added labels nearly all right; the raw clouds always leave points over.
     solver = labeler.completion_
-    margin = solver.occlusion_tie_break_margin
-    for frames, truth, gain in ((occluded, occluded_truth, 0.005), (raw, raw_truth, None)):
-        decided = labeler.predict(frames)
-        solver.set_params(occlusion_tie_break_margin=None)
+    assert solver.occlusion_tie_break_margin is not None
+    solver.set_params(occlusion_tie_break_margin=None)
+    for name, frames, truth, gain in (("occluded", occluded, occluded_truth, 0.005), ("raw", raw, raw_truth, None)):
+        decided = given[name]  # with the tie break, as labeled above
         agreed = labeler.predict(frames)
-        solver.set_params(occlusion_tie_break_margin=margin)
         if gain is None:
             for got, want in zip(decided, agreed):
                 np.testing.assert_array_equal(got, want)
