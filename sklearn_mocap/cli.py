@@ -396,7 +396,9 @@ def _demo(args) -> int:
         people.marker_arrays[held_out], n_occlusions=args.occlusions, n_ghosts=args.ghosts,
         ghost_mode="volume", rigid_motion=True, random_state=args.seed,
     )
-    labeler.predict(frames[:10])  # compile before timing
+    # Compile before timing, on frames of the training people: ten frames of one new person
+    # are too few to say much of a body's size, and the capture checks would judge them.
+    labeler.predict([people.frames[i] for i in train[:10]])
     _label_and_report(
         labeler, frames, truth,
         f"{len(frames)} held-out frames, {args.occlusions} occlusions and {args.ghosts} ghosts each",

@@ -294,8 +294,7 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
         Per marker, the share of right labels the pass adds on the ensemble's
         validation people (by a twin fitted without them): its confidence.
     body_radius_, capture_profile_ : float or None, CaptureProfile
-        The body's size (the region ``max_points`` keeps) and the training geometry
-        the capture checks compare with.
+        The body's size (the region ``max_points`` keeps); what the capture checks compare with.
     n_features_in_, fit_seconds_ : int, float
         ``3 * n_markers`` (the width of ``transform``'s table), and the fit's time.
 

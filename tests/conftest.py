@@ -7,7 +7,7 @@ import pytest
 from hypothesis import settings
 
 import sklearn_mocap._kernels
-from sklearn_mocap.datasets import GAIT_MCGILL_ENV, gait_mcgill_path
+from sklearn_mocap.datasets import GAIT_GEA_ENV, GAIT_MCGILL_ENV, gait_gea_path, gait_mcgill_path
 
 
 def _drop_stale_kernel_caches():
@@ -42,31 +42,25 @@ settings.register_profile("sklearn-mocap", deadline=None, max_examples=50)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "sklearn-mocap"))
 
 
+def _captures_or_skip(name, path, env_var):
+    """``path`` of the ``name`` captures; skips the test where it is ``None`` (fails under CI's requirement)."""
+    if path is None:
+        if os.environ.get("SKLEARN_MOCAP_REQUIRE_DATA"):
+            pytest.fail(f"SKLEARN_MOCAP_REQUIRE_DATA is set but the {name} captures are missing ({env_var})")
+        pytest.skip(f"{name} captures not found: set {env_var} or place them at ../shared/data/{name}")
+    return path
+
+
 @pytest.fixture(scope="session")
 def gait_mcgill():
     """Path of the real gait captures; skips the test where they are absent."""
-    path = gait_mcgill_path()
-    if path is None:
-        if os.environ.get("SKLEARN_MOCAP_REQUIRE_DATA"):
-            pytest.fail(f"SKLEARN_MOCAP_REQUIRE_DATA is set but the captures are missing ({GAIT_MCGILL_ENV})")
-        pytest.skip(
-            "gait-mcgill captures not found: set "
-            f"{GAIT_MCGILL_ENV} or place them at ../shared/data/gait-mcgill"
-        )
-    return path
+    return _captures_or_skip("gait-mcgill", gait_mcgill_path(), GAIT_MCGILL_ENV)
 
 
 @pytest.fixture(scope="session")
 def gait_gea():
     """Path of the second lab's gait captures; skips the test where they are absent."""
-    from sklearn_mocap.datasets import GAIT_GEA_ENV, gait_gea_path
-
-    path = gait_gea_path()
-    if path is None:
-        if os.environ.get("SKLEARN_MOCAP_REQUIRE_DATA"):
-            pytest.fail(f"SKLEARN_MOCAP_REQUIRE_DATA is set but the captures are missing ({GAIT_GEA_ENV})")
-        pytest.skip(f"gait-gea captures not found: set {GAIT_GEA_ENV} or place them at ../shared/data/gait-gea")
-    return path
+    return _captures_or_skip("gait-gea", gait_gea_path(), GAIT_GEA_ENV)
 
 
 # --- Fitted models shared by the whole session ----------------------------------------------

@@ -9,7 +9,6 @@ unlabeled trajectories), so no fitted labeler is needed except for the
 command line's end-to-end test.
 """
 
-import os
 import re
 from pathlib import Path
 
@@ -19,28 +18,12 @@ import pytest
 
 from sklearn_mocap.io import read_c3d, read_table, read_trc, write_labeled_c3d
 
-GAIT_GEA_ENV = "SKLEARN_MOCAP_GAIT_GEA"
-
 #: What the writer itself changes in any file it writes: ezc3d records its
 #: version in a group EZC3D and lays the file out anew (where the data starts).
 WRITER_BOOKKEEPING = {("EZC3D", None), ("POINT", "DATA_START")}
 #: The POINT parameters that name the points: labeling changes them.
 RELABELED = re.compile(r"^(USED|FRAMES|LABELS\d*|DESCRIPTIONS\d*)$")
 UNLABELED = re.compile(r"^\*\d+$")
-
-
-def gait_gea_path():
-    """The gait-gea captures (``$SKLEARN_MOCAP_GAIT_GEA``, else ``../shared/data/gait-gea``), or None."""
-    path = Path(os.environ.get(GAIT_GEA_ENV) or Path("..") / "shared" / "data" / "gait-gea")
-    return path if path.is_dir() else None
-
-
-@pytest.fixture(scope="session")
-def gait_gea():
-    path = gait_gea_path()
-    if path is None:
-        pytest.skip(f"gait-gea captures not found: set {GAIT_GEA_ENV} or place them at ../shared/data/gait-gea")
-    return path
 
 
 # A walk and a static trial of gait-mcgill (labels over LABELS and LABELS2, 24
