@@ -76,7 +76,16 @@ from ezc3d import ezc3d as _swig
 
 from ..frames import check_frames, check_labels, check_marker_arrays
 from ..markers import get_marker_model
-from ._capture import _IGNORE_MISSING, Capture, _atomic_target, _check_on_missing, _clouds, _spell, _units_scale
+from ._capture import (
+    _IGNORE_MISSING,
+    Capture,
+    _atomic_target,
+    _check_on_missing,
+    _check_output_path,
+    _clouds,
+    _spell,
+    _units_scale,
+)
 
 __all__ = ["C3DReadError", "read_c3d", "write_c3d", "write_labeled_c3d"]
 
@@ -973,11 +982,7 @@ def write_labeled_c3d(
             "other subject= or model_outputs=, or the file changed); pass them here as when reading."
         )
     labels = check_labels(labels, capture.frames, model.n_markers, marker_names=model.names)
-    target = Path(os.fspath(path))
-    if not overwrite and target.exists() and os.path.samefile(target, source_path):
-        raise ValueError(
-            f"{target}: is the input file; write the labeled copy to another file (or pass overwrite=True)."
-        )
+    target = _check_output_path(path, inputs=[source_path], overwrite=overwrite)
     names, descriptions, points, residuals, masks = _relabeled_data(
         c3d, capture, physical, marker_of, labels, model, rename_unlabeled
     )
