@@ -170,7 +170,7 @@ def learn_profile(frames, marker_arrays, vertical_axis, groups=None):
     _, marker_extent = _spreads(markers_only)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a pair of markers never both present: NaN, then 0
-        # Frames one at a time: a batch's pairwise table would hold n_frames * n_markers**2 values.
+        # Frames one at a time: a batch's difference table would hold n_frames * n_markers**2 * 3 values.
         pair = np.nanmedian(np.stack([_pair_distances(arrays[i : i + 1])[0] for i in range(len(arrays))]), axis=0)
     pair = np.nan_to_num(pair)
     sizes = body_sizes(arrays, pair)
