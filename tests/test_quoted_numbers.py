@@ -1,4 +1,4 @@
-"""The documentation's front page quotes only numbers its results files hold.
+"""The README and the documentation quote only numbers their results files hold.
 
 ``docs/index.rst``'s "Where it stands" table names, in its last column, the
 file under ``benchmarks/results/`` each row comes from (as the README's table
