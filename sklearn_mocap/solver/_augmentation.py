@@ -4,7 +4,9 @@ A partial solver learns from labeled marker arrays. :func:`_mining_frames`
 makes the clouds hard-negative mining searches (markers removed, stray points
 and the frames' own recorded clutter added); :func:`_scaled_copies` and
 :func:`_placed_copies` add copies of the training frames as another person's
-size or another clinician's marker placement would give them.
+size or another clinician's marker placement would give them, and
+:func:`_foot_placed_copies` copies with the foot markers put elsewhere on the
+foot, as another lab's protocol puts them.
 """
 
 from __future__ import annotations
@@ -133,6 +135,68 @@ def _placed_copies(marker_arrays, groups, clutter, shifts, segments):
         copy = marker_arrays.copy()
         moved = marker_arrays[:, marker] + shift * along
         copy[:, marker] = np.where(np.isfinite(moved), moved, marker_arrays[:, marker])
+        arrays.append(copy)
+    groups = None if groups is None else np.tile(groups, len(arrays))
+    clutter = None if clutter is None else list(clutter) * len(arrays)
+    return np.concatenate(arrays), groups, clutter
+
+
+#: The foot markers of each side (Plug-in Gait names): ankle, heel, toe. The foot
+#: placement augmentation moves those the model has, in the plane of the foot.
+_FOOT_MARKERS = ("ANK", "HEE", "TOE")
+
+
+def _check_foot_shifts(shifts):
+    """``foot_placement_augmentation`` as a 1-D array of positive finite radii (millimetres)."""
+    shifts = np.asarray(shifts, dtype=np.float64).reshape(-1)
+    if not np.all(np.isfinite(shifts) & (shifts > 0)):
+        raise ValueError(
+            f"foot_placement_augmentation must hold positive finite shifts in millimetres; got {shifts.tolist()}."
+        )
+    return shifts
+
+
+def foot_markers(names):
+    """Rows ``[ankle, heel, toe]`` of marker indices, one per side whose heel and toe ``names`` hold (``-1``: no ankle)."""
+    position = {n: j for j, n in enumerate(names)}
+    rows = []
+    for side in ("L", "R"):
+        ankle, heel, toe = (position.get(side + n, -1) for n in _FOOT_MARKERS)
+        if heel >= 0 and toe >= 0:
+            rows.append((ankle, heel, toe))
+    return np.array(rows, dtype=np.int64).reshape(-1, 3)
+
+
+def _foot_placed_copies(marker_arrays, groups, clutter, shifts, feet, vertical_axis, rng):
+    """Copies of the training frames with every foot marker moved in the foot's sagittal plane.
+
+    ``feet`` rows are ``[ankle, heel, toe]`` (:func:`foot_markers`). The
+    plane of a foot is spanned by its heel-to-toe direction and the vertical
+    axis; for each shift ``s`` a copy moves every foot marker of every frame
+    by its own random offset, uniform in ``[-s, s]`` along each of the two
+    directions. A copy is the same capture with the ankle, heel and toe
+    markers put higher, lower, further forward or back on the foot, as
+    another lab's protocol puts them (the ratios of the foot's lengths are
+    what such a placement changes, and what the verifier's checks on the
+    foot learn). A foot whose heel or toe is absent stays where it was; a
+    copy keeps its person and its clutter.
+    """
+    up = np.zeros(3)
+    up[vertical_axis] = 1.0
+    arrays = []
+    for shift in shifts:
+        copy = marker_arrays.copy()
+        for ankle, heel, toe in feet:
+            forward = marker_arrays[:, toe] - marker_arrays[:, heel]
+            forward -= (forward @ up)[:, None] * up
+            with np.errstate(invalid="ignore", divide="ignore"):
+                forward /= np.linalg.norm(forward, axis=1, keepdims=True)
+            for marker in (ankle, heel, toe):
+                if marker < 0:
+                    continue
+                along, lift = rng.uniform(-shift, shift, size=(2, len(marker_arrays)))
+                moved = marker_arrays[:, marker] + along[:, None] * forward + lift[:, None] * up
+                copy[:, marker] = np.where(np.isfinite(moved), moved, marker_arrays[:, marker])
         arrays.append(copy)
     groups = None if groups is None else np.tile(groups, len(arrays))
     clutter = None if clutter is None else list(clutter) * len(arrays)

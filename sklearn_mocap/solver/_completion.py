@@ -23,6 +23,7 @@ from .._kernels.search import SEARCH_BUDGET_EXCEEDED, SEARCH_DONE
 from ..frames import check_frames, check_labels, frames_to_csr
 from ..markers import HELEN_HAYES
 from ..utils import numba_threads
+from ..utils._persistence import ParametersAddedLaterMixin
 from ._partial import PartialSolver
 from ._results import CompletionResult
 from ._stages import (
@@ -31,6 +32,7 @@ from ._stages import (
     first_search,
     fixed_state,
     forward_search,
+    frame_budgets,
     point_labels,
     relaxed_search,
 )
@@ -43,7 +45,7 @@ def _default_solver():
     return PartialSolver(max_occluded=HELEN_HAYES.n_markers)
 
 
-class CompletionSolver(BaseEstimator):
+class CompletionSolver(ParametersAddedLaterMixin, BaseEstimator):
     """Occlusion-tolerant search over a fitted partial solver: the labelings with the most markers, and what they agree on.
 
     Parameters
@@ -84,6 +86,12 @@ class CompletionSolver(BaseEstimator):
     relaxed_outlier_margin : float > 0 or None, default=None
         In the relaxed search, one check may miss by up to this share of
         its interval's width. ``None``: none may.
+    frame_node_budget : int or None, default=None
+        Most nodes a frame may take over all its searches (first, forward
+        fallback, relaxed): a stage gets what the earlier ones left, so a
+        frame's time is bounded whatever its cloud. A frame given up keeps
+        the labels found so far (none if the first search or the fallback
+        gave it up). ``None``: each stage has only its own budget.
     n_jobs : int or None, default=None
         Threads for the search over frames and for the solver's fit (it
         replaces the solver's ``n_jobs``); results do not depend on it.
@@ -119,6 +127,9 @@ class CompletionSolver(BaseEstimator):
     (False, 14)
     """
 
+    #: Parameters newer than its first saved models, with the behaviour those had.
+    _parameters_added_later = {"frame_node_budget": None}
+
     _parameter_constraints: dict = {
         "solver": [None, HasMethods(["fit", "search"])],
         "max_solutions": [None, Interval(numbers.Integral, 2, None, closed="left")],
@@ -129,6 +140,7 @@ class CompletionSolver(BaseEstimator):
         "occlusion_tie_break_margin": [None, Interval(numbers.Real, 0, None, closed="left")],
         "relaxed_margin": [None, Interval(numbers.Real, 0, None, closed="neither")],
         "relaxed_outlier_margin": [None, Interval(numbers.Real, 0, None, closed="neither")],
+        "frame_node_budget": [None, Interval(numbers.Integral, 1, None, closed="left")],
         "n_jobs": [None, numbers.Integral],
     }
 
@@ -144,6 +156,7 @@ class CompletionSolver(BaseEstimator):
         occlusion_tie_break_margin=None,
         relaxed_margin=None,
         relaxed_outlier_margin=None,
+        frame_node_budget=None,
         n_jobs=None,
     ):
         self.solver = solver
@@ -155,6 +168,7 @@ class CompletionSolver(BaseEstimator):
         self.occlusion_tie_break_margin = occlusion_tie_break_margin
         self.relaxed_margin = relaxed_margin
         self.relaxed_outlier_margin = relaxed_outlier_margin
+        self.frame_node_budget = frame_node_budget
         self.n_jobs = n_jobs
 
     @classmethod
@@ -218,13 +232,18 @@ class CompletionSolver(BaseEstimator):
         n_solutions = int(max_solutions)
         tie_breaks = (self.tie_break_margin, self.occlusion_tie_break_margin) if tie_break else None
         n_frames = len(offsets) - 1
+        frame_budget = self.frame_node_budget
+        if frame_budget is not None:
+            budget = min(budget, int(frame_budget))
+            # A frame the first search gave up spent budget + 1 nodes; the fallback gets what is left.
+            forward_budget = min(forward_budget, int(frame_budget) - budget - 1)
         with numba_threads(self.n_jobs):
             # 1. The occlusion-tolerant search, in the order climbed for each kind of frame.
             found = first_search(solver, points, offsets, mask, fixed, limit, budget, n_solutions)
             labels, best, n_best, solutions, nodes, status = found
             # 2. The frames it gave up, searched again with forward checking.
             redo = np.flatnonzero(status == SEARCH_BUDGET_EXCEEDED) if forward_fallback else np.empty(0, dtype=int)
-            if redo.size:
+            if redo.size and forward_budget >= 1:
                 forward_search(solver, points, offsets, mask, fixed, found, redo, limit, forward_budget, n_solutions)
             # 3. Ties among the best labelings, decided by fit or by how typical they are.
             tie_broken = np.zeros(n_frames, dtype=np.bool_)
@@ -237,7 +256,8 @@ class CompletionSolver(BaseEstimator):
             relaxed = np.zeros(n_frames, dtype=np.bool_)
             if relax and self.relaxed_margin is not None:
                 labels, relaxed = relaxed_search(
-                    solver, points, offsets, mask, labels, status == SEARCH_DONE, limit, budget, n_solutions,
+                    solver, points, offsets, mask, labels, status == SEARCH_DONE, limit,
+                    frame_budgets(frame_budget, nodes, budget), n_solutions,
                     self.relaxed_margin, self.relaxed_outlier_margin, tie_breaks,
                 )
         return CompletionResult(

@@ -31,12 +31,15 @@ from ..utils._persistence import ParametersAddedLaterMixin
 from ..verifier import GeometricAdaBoostVerifier, make_verifier_table
 from ._augmentation import (
     _check_clutter,
+    _check_foot_shifts,
     _check_placement_shifts,
     _check_scale_factors,
+    _foot_placed_copies,
     _joined,
     _mining_frames,
     _placed_copies,
     _scaled_copies,
+    foot_markers,
 )
 from ._ordering import (
     _CLIMB_DENSE_FRAMES,
@@ -89,7 +92,7 @@ def _check_subset(subset, model: MarkerModel) -> np.ndarray:
 
 
 #: Parameters of PartialSolver newer than its first saved models, with the behaviour those had.
-_PARAMETERS_ADDED_LATER = {"scale_augmentation": None, "placement_augmentation": None}
+_PARAMETERS_ADDED_LATER = {"scale_augmentation": None, "placement_augmentation": None, "foot_placement_augmentation": None}
 
 #: Parameters of the completion stages that PartialSolver had before they moved to
 #: CompletionSolver, with the values that leave those stages off.
@@ -121,14 +124,14 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
     max_solutions, node_budget : int, default=2, 200_000
         Solutions kept per frame (2 tells one from several), and assignments
         tried per frame before the frame is given up (no answer).
-    scale_augmentation : array-like of float or None, default=None
-        Also train on every frame (and its clutter) scaled about its centroid
-        by each factor, e.g. ``(0.95, 1.05)``: people of other sizes.
-    placement_augmentation : array-like of float or None, default=None
-        Also train on a copy of every frame per shift (millimetres, e.g.
-        ``(-40, 40)``) with each marker of the model's
-        :attr:`~sklearn_mocap.markers.MarkerModel.placement_segments` moved
-        that far along its segment: other clinicians' thigh and tibia markers.
+    scale_augmentation, placement_augmentation, foot_placement_augmentation : array-like or None
+        Default None. Also train on copies of every frame (and its clutter):
+        scaled about its centroid by each factor, e.g. ``(0.95, 1.05)``
+        (people of other sizes); per shift (mm, e.g. ``(-40, 40)``) with each
+        :attr:`~sklearn_mocap.markers.MarkerModel.placement_segments` marker
+        moved along its segment (other clinicians' thigh and tibia markers);
+        per shift ``s`` (mm, e.g. ``(10, 10)``) with every ankle, heel and toe
+        marker moved by up to ``s`` along the foot and vertically (another lab's).
     n_negatives : int, default=4
         Permuted labelings per training frame for the verifier.
     n_mining_rounds : int, default=3
@@ -193,6 +196,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         "node_budget": [Interval(numbers.Integral, 1, None, closed="left")],
         "scale_augmentation": [None, "array-like"],
         "placement_augmentation": [None, "array-like"],
+        "foot_placement_augmentation": [None, "array-like"],
         "n_negatives": [Interval(numbers.Integral, 1, None, closed="left")],
         "n_mining_rounds": [Interval(numbers.Integral, 0, None, closed="left")],
         "n_mining_frames": [Interval(numbers.Integral, 1, None, closed="left")],
@@ -214,6 +218,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         node_budget=200_000,
         scale_augmentation=None,
         placement_augmentation=None,
+        foot_placement_augmentation=None,
         n_negatives=4,
         n_mining_rounds=3,
         n_mining_frames=1500,
@@ -232,6 +237,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         self.node_budget = node_budget
         self.scale_augmentation = scale_augmentation
         self.placement_augmentation = placement_augmentation
+        self.foot_placement_augmentation = foot_placement_augmentation
         self.n_negatives = n_negatives
         self.n_mining_rounds = n_mining_rounds
         self.n_mining_frames = n_mining_frames
@@ -300,6 +306,13 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
             if shifts.size and segments.size:
                 placed = _placed_copies(*given, shifts, segments)
                 marker_arrays, groups, clutter = _joined((marker_arrays, groups, clutter), placed)
+        if self.foot_placement_augmentation is not None:
+            shifts, feet = _check_foot_shifts(self.foot_placement_augmentation), foot_markers(self.model_.names)
+            if shifts.size and feet.size:
+                moved = _foot_placed_copies(
+                    *given, shifts, feet, self.model_.axis, check_random_state(self.random_state)
+                )
+                marker_arrays, groups, clutter = _joined((marker_arrays, groups, clutter), moved)
         rng = check_random_state(self.random_state)
         seed_table, seed_verifier = rng.randint(np.iinfo(np.int32).max, size=2)
         # make_verifier_table's severities (2, 2, 3, 'random'), capped for two-marker subsets.

@@ -172,6 +172,9 @@ def relaxed_search(solver, points, offsets, mask, labels, done, max_occluded, no
     sides by ``margin`` times its width (with ``outlier_margin``, one check
     of a labeling may miss by up to that margin instead), and what this
     search adds joins them (a frame it gives up keeps its labels).
+    ``node_budget`` is one budget for every frame or, an array, each frame's
+    own (what a frame's budget over all stages leaves it, see
+    :func:`frame_budgets`; a frame left under one node is not searched).
     ``tie_breaks``, the two margins of :func:`break_ties` or ``None``,
     breaks its ties as the first search's. Returns the labels and which
     frames it extended.
@@ -180,10 +183,40 @@ def relaxed_search(solver, points, offsets, mask, labels, done, max_occluded, no
     point_frame = np.repeat(np.arange(n_frames), np.diff(offsets))
     free = mask & (point_labels(solver, labels, offsets) < 0)
     short = done & ((labels >= 0).sum(axis=1) < n) & (np.bincount(point_frame[free], minlength=n_frames) > 0)
-    redo = np.flatnonzero(short)
     relaxed = np.zeros(n_frames, dtype=np.bool_)
-    if not redo.size:
-        return labels, relaxed
+    labels = labels.copy()
+    for budget, redo in _budget_levels(node_budget, np.flatnonzero(short)):
+        found, status = _relaxed_frames(
+            solver, points, offsets, free, labels, redo, max_occluded, budget, max_solutions, margin, outlier_margin,
+            tie_breaks,
+        )
+        keep = status == SEARCH_DONE
+        relaxed[redo] = keep & ((found >= 0).sum(axis=1) > (labels[redo] >= 0).sum(axis=1))
+        labels[redo[keep]] = found[keep]
+    return labels, relaxed
+
+
+def _budget_levels(node_budget, frames):
+    """``(budget, frames)`` groups of ``frames`` to search with one scalar budget each.
+
+    A scalar ``node_budget`` is one group. Per-frame budgets (an array over
+    all frames) are rounded down to a power of two, so that a few kernel
+    calls search every frame within its own budget; frames under one node
+    are left out.
+    """
+    if not frames.size:
+        return []
+    if np.ndim(node_budget) == 0:
+        return [(int(node_budget), frames)]
+    allowed = np.asarray(node_budget, dtype=np.int64)[frames]
+    frames = frames[allowed >= 1]
+    level = 2 ** np.floor(np.log2(allowed[allowed >= 1])).astype(np.int64)
+    return [(int(b), frames[level == b]) for b in np.unique(level)[::-1]]
+
+
+def _relaxed_frames(solver, points, offsets, free, labels, redo, max_occluded, node_budget, max_solutions, margin,
+                    outlier_margin, tie_breaks):
+    """The relaxed search of frames ``redo`` from their ``labels``, points ``free`` open; returns its labels and status."""
     v = solver.verifier_
     lower, upper = _widened_intervals(v.feature_lower_, v.feature_upper_, margin)
     # One search, not one per margin: where an outlier admits more labelings, they tie instead of one guess.
@@ -204,11 +237,20 @@ def relaxed_search(solver, points, offsets, mask, labels, done, max_occluded, no
             solver, sub_points, sub_offsets, free[take], labels[redo], found, n_best, solutions,
             status == SEARCH_DONE, lower, upper, *tie_breaks,
         )
-    keep = status == SEARCH_DONE
-    relaxed[redo] = keep & ((found >= 0).sum(axis=1) > (labels[redo] >= 0).sum(axis=1))
-    labels = labels.copy()
-    labels[redo[keep]] = found[keep]
-    return labels, relaxed
+    return found, status
+
+
+def frame_budgets(frame_node_budget, nodes, stage_budget):
+    """What a stage may spend per frame: its own ``stage_budget``, or less where the frame's budget is nearly spent.
+
+    ``frame_node_budget`` (``None``: no bound over the stages) bounds the
+    nodes of every search a frame goes through; ``nodes`` holds what its
+    earlier stages spent. Returns ``stage_budget`` itself when nothing
+    bounds it, else one budget per frame (``0``: none left).
+    """
+    if frame_node_budget is None:
+        return int(stage_budget)
+    return np.clip(int(frame_node_budget) - np.asarray(nodes, dtype=np.int64), 0, int(stage_budget))
 
 
 def point_labels(solver, labels, offsets):
