@@ -157,7 +157,7 @@ def _check_foot_shifts(shifts):
 
 
 def foot_markers(names):
-    """Rows ``[ankle, heel, toe]`` of marker indices, one per side whose heel and toe ``names`` hold (``-1``: no ankle)."""
+    """Marker indices ``[ankle, heel, toe]``, a row per side with a heel and a toe in ``names`` (``-1``: no ankle)."""
     position = {n: j for j, n in enumerate(names)}
     rows = []
     for side in ("L", "R"):

@@ -92,7 +92,9 @@ def _check_subset(subset, model: MarkerModel) -> np.ndarray:
 
 
 #: Parameters of PartialSolver newer than its first saved models, with the behaviour those had.
-_PARAMETERS_ADDED_LATER = {"scale_augmentation": None, "placement_augmentation": None, "foot_placement_augmentation": None}
+_PARAMETERS_ADDED_LATER = {
+    "scale_augmentation": None, "placement_augmentation": None, "foot_placement_augmentation": None,
+}
 
 #: Parameters of the completion stages that PartialSolver had before they moved to
 #: CompletionSolver, with the values that leave those stages off.

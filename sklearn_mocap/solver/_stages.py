@@ -216,7 +216,7 @@ def _budget_levels(node_budget, frames):
 
 def _relaxed_frames(solver, points, offsets, free, labels, redo, max_occluded, node_budget, max_solutions, margin,
                     outlier_margin, tie_breaks):
-    """The relaxed search of frames ``redo`` from their ``labels``, points ``free`` open; returns its labels and status."""
+    """The relaxed search of frames ``redo`` from their ``labels`` (points ``free`` open): its labels and status."""
     v = solver.verifier_
     lower, upper = _widened_intervals(v.feature_lower_, v.feature_upper_, margin)
     # One search, not one per margin: where an outlier admits more labelings, they tie instead of one guess.
