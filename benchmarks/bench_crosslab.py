@@ -102,7 +102,7 @@ WARM_UP_FRAMES = 20
 def load_lab(name):
     """``(data, root)`` of one lab's walking trials, 15-marker model."""
     if name == "gait-mcgill":
-        return load_gait(), gait_mcgill_path(required=True)
+        return load_gait(trial_types=("Straight", "Turn")), gait_mcgill_path(required=True)
     return load_gait_gea(), gait_gea_path(required=True)
 
 

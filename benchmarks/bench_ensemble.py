@@ -57,7 +57,7 @@ def main(argv=None):
     parser.add_argument("--output", type=Path, default=Path(__file__).parent / "results")
     args = parser.parse_args(argv)
 
-    gait = load_gait(gait_mcgill_path(required=True))
+    gait = load_gait(gait_mcgill_path(required=True), trial_types=("Straight", "Turn"))
     arrays, groups, trials = gait.marker_arrays, np.asarray(gait.groups), np.asarray(gait.trials)
     truth_all, pred_all, rows = [], [], []
     for fold, (train, test) in enumerate(GroupKFold(n_splits=args.folds).split(arrays, groups=groups)):

@@ -118,7 +118,7 @@ def _case(solver, name, frames, labels, persons, fold, repeats):
 
 
 def run(args):
-    data = load_gait(args.data) if args.data else load_gait()
+    data = load_gait(args.data, trial_types=("Straight", "Turn"))
     arrays = data.marker_arrays
     groups = np.asarray(data.groups)
     trials = np.asarray(data.trials)

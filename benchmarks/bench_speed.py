@@ -110,7 +110,8 @@ def _fit_child(spec: str) -> None:
     from sklearn_mocap import MarkerLabeler
     from sklearn_mocap.datasets import load_gait
 
-    data = load_gait(markers=spec["markers"], on_missing="ignore", exclude_trials=[MISLABELED_TRIAL])
+    data = load_gait(markers=spec["markers"], trial_types=("Straight", "Turn"), on_missing="ignore",
+                     exclude_trials=[MISLABELED_TRIAL])
     idx = np.arange(len(data.marker_arrays))
     if spec["n_frames"] is not None and spec["n_frames"] < idx.size:
         idx = np.sort(np.random.RandomState(0).choice(idx, spec["n_frames"], replace=False))

@@ -63,6 +63,8 @@ __all__ = [
 
 #: Trial with a probable LHEE/LTOE mislabel: never trained on, always tested.
 MISLABELED_TRIAL = "HC040A/Straight/HC040A14"
+#: The walking trials, what the benchmarks fit and test on (load_gait loads the static trials too by default).
+WALKS = ("Straight", "Turn")
 #: Default cache folder of the frozen frames.
 DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FROZEN_CACHE", "/tmp/sklearn_mocap_frozen"))
 #: Bump when the way frames are generated changes, so that old caches are ignored.
@@ -335,7 +337,7 @@ def gait_frozen_folds(seed=0, *, path=None, **options):
     """
     from sklearn_mocap.datasets import gait_mcgill_path, load_gait
 
-    data = load_gait(gait_mcgill_path(required=True) if path is None else path)
+    data = load_gait(gait_mcgill_path(required=True) if path is None else path, trial_types=WALKS)
     folds = frozen_folds(
         data.marker_arrays, data.groups, trials=data.trials, raw_frames=data.frames,
         raw_labels=data.labels, seed=seed, vertical_axis=data.model.axis, **options,

@@ -13,7 +13,7 @@ in :mod:`sklearn_mocap.frames`.
 from .ensemble import PartialSolverEnsembleSearch
 from .labeler import MarkerLabeler
 from .markers import HELEN_HAYES, MarkerModel, get_marker_model
-from .sanity import CaptureMismatchWarning
+from .sanity import CaptureMismatchWarning, LabelRateWarning
 from .solver import CompletionSolver, PartialSolver
 from .verifier import GeometricAdaBoostVerifier
 
@@ -22,6 +22,7 @@ __version__ = "0.1.0.dev0"
 __all__ = [
     "CaptureMismatchWarning",
     "HELEN_HAYES",
+    "LabelRateWarning",
     "CompletionSolver",
     "GeometricAdaBoostVerifier",
     "MarkerLabeler",

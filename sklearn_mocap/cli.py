@@ -2,7 +2,9 @@
 
 * ``train TRIALS... -o model.skops``: fit a :class:`~sklearn_mocap.MarkerLabeler`
   on labeled C3D, TRC or CSV/TSV trials and save it (:func:`~sklearn_mocap.io.save_model`:
-  a ``.skops`` file, which loads without running code, or a ``.joblib`` pickle);
+  a ``.skops`` file, which loads without running code, or a ``.joblib`` pickle); a folder
+  stands for every trial under it, the static trials with the walks (a session folder
+  ``<subject>/<Static|Straight|Turn>/*.c3d``: the poses the lab will label);
 * ``label model.skops IN.c3d -o OUT.c3d``: label the raw cloud of every frame
   of a capture (its labels, if any, are discarded) and write C3D, TRC or CSV
   by the output's extension; a C3D from a C3D is the input file with only the
@@ -36,6 +38,12 @@ fewer labels.
 A ``.joblib`` model file is code: loading it runs whatever it holds, so use
 one only from someone you trust (``.skops`` files load without running code).
 
+``train``, ``label`` and ``evaluate`` print what they are doing as they go
+(the fit's stages, labeling every 512 frames); ``--n-jobs`` defaults to the
+machine's cores (results do not depend on it). ``label`` prints how often each
+marker was labeled, with a warning for a marker labeled in far fewer frames than
+the training frames held it (:func:`~sklearn_mocap.sanity.marker_label_rates`).
+
 Errors (a missing or unreadable file, a model and a file with other markers,
 an output folder that does not exist or cannot be written, checked before any
 fit or labeling) print one line and exit with status 1; files are written
@@ -49,12 +57,15 @@ import argparse
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
+from joblib import cpu_count
 
 # The package's __init__ imports the labeler already: this adds nothing to start-up.
 from .labeler import _COMPLETION_MODES
+from .sanity import LabelRateWarning
 
 #: Extensions the commands read and write.
 _READABLE = (".c3d", ".trc", ".csv", ".tsv")
@@ -93,6 +104,13 @@ _MODEL_HELP = (
 _ON_MISSING_HELP = (
     "a trial that lacks a marker of the model entirely: raise = stop with an error (default), ignore = read it "
     "with that marker absent in every frame"
+)
+#: The default of --n-jobs: the cores this process may use.
+_N_CORES = cpu_count()
+_N_JOBS_HELP = (f"parallel jobs (default: the machine's cores, {_N_CORES} here); the results do not depend on it")
+_TRIALS_HELP = (
+    "labeled C3D, TRC, CSV or TSV files, or folders: a folder stands for every such file under it, static trials "
+    "and walks alike (a session folder <subject>/<Static|Straight|Turn>/*.c3d)"
 )
 _SUBJECT_HELP = "with several subjects in one C3D file (labels Name:LASI), the one whose markers to read"
 
@@ -135,6 +153,21 @@ def _read_trial(path, markers, on_missing="raise", subject=None, discard_labels=
     else:
         raise ValueError(f"{path}: unknown file type {suffix!r}; expected one of {', '.join(_READABLE)}")
     return capture.frames, capture.labels, capture
+
+
+def _expand_trials(paths):
+    """``paths`` with every folder replaced by the trial files under it (sorted), static trials included."""
+    trials = []
+    for path in map(Path, paths):
+        if not path.is_dir():
+            trials.append(path)
+            continue
+        found = sorted(p for p in path.rglob("*") if p.is_file() and p.name.lower().endswith(
+            (*_READABLE, ".csv.gz", ".tsv.gz")))
+        if not found:
+            raise FileNotFoundError(f"{path}: a folder without any trial ({', '.join(_READABLE)} files)")
+        trials += found
+    return trials
 
 
 def _people(paths, group_by):
@@ -191,18 +224,20 @@ def _train(args) -> int:
     from .markers import get_marker_model
 
     # Before the fit: a fit lost to an output that cannot be written costs minutes.
-    out = _check_output_path(args.output, inputs=args.trials, overwrite=None)
+    trials = _expand_trials(args.trials)
+    out = _check_output_path(args.output, inputs=trials, overwrite=None)
     markers = args.markers.split(",") if args.markers else "helen-hayes"
     model = get_marker_model(markers)
     frames, labels, groups = [], [], []
-    people = _people(args.trials, args.group_by)
-    for path, person in zip(args.trials, people):
+    people = _people(trials, args.group_by)
+    for path, person in zip(trials, people):
         f, lab, _ = _read_trial(path, model, args.on_missing, args.subject)
         frames += f
         labels += lab
         groups += [person] * len(f)
-        print(f"read {path}: {len(f)} frames (person {person})")
-    print(f"Fitting on {len(frames)} frames of {len(set(people))} people, {model.n_markers} markers ...")
+        print(f"read {path}: {len(f)} frames (person {person})", flush=True)
+    print(f"Fitting on {len(frames)} frames of {len(set(people))} people, {model.n_markers} markers, "
+          f"{args.n_jobs} jobs ...", flush=True)
     strategy = args.strategy
     if args.max_candidates is not None:
         if strategy != "greedy-bottom-up":
@@ -231,7 +266,8 @@ def _train(args) -> int:
         verbose=1,
     )
     labeler.fit(frames, labels, groups=groups if len(set(people)) > 1 else None)
-    save_model(labeler, out)
+    # Saved silent, as an estimator is by default: label and evaluate print their own progress.
+    save_model(labeler.set_params(verbose=0), out)
     fallback = labeler.completion_ is not None and labeler.completion_.forward_fallback
     print(f"Saved the labeler ({len(labeler.ensemble_.solvers_)} partial solvers"
           f"{', completion on' if labeler.completion_ is not None else ''}"
@@ -246,6 +282,7 @@ def _label(args) -> int:
     from .io._capture import _check_output_path
 
     labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode, args.relaxed_search)
+    labeler.set_params(n_jobs=args.n_jobs, verbose=1)
     model = labeler.model_
     out = Path(args.output)
     suffix = out.suffix.lower()
@@ -257,7 +294,9 @@ def _label(args) -> int:
     _check_output_path(out, inputs=[args.input], overwrite=args.overwrite)
     frames, _, capture = _read_trial(args.input, model, "ignore", args.subject, discard_labels=True)
     tic = time.perf_counter()
-    labels = labeler.predict(frames)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", LabelRateWarning)
+        labels = labeler.predict(frames)
     seconds = time.perf_counter() - tic
     rate = capture.rate if capture is not None else None
     first = capture.first_frame if capture is not None else None
@@ -281,16 +320,26 @@ def _label(args) -> int:
                          "(write .c3d or .csv to keep them).")
     else:
         write_table(out, frames, labels, markers=model, first_frame=first)
-    flat = np.concatenate(labels) if labels else np.empty(0, dtype=np.int64)
-    counts = np.bincount(flat[flat >= 0], minlength=model.n_markers)
-    n = max(len(frames), 1)
     print(f"Labeled {len(frames)} frames ({sum(len(f) for f in frames)} points) of {args.input} "
           f"in {seconds:.1f} s; wrote {out}.")
     for note in notes:
         print(f"Note: {note}")
-    print("Share of frames with each marker labeled:")
-    print("  " + "  ".join(f"{name} {100 * c / n:.1f}%" for name, c in zip(model.names, counts)))
+    _print_label_rates(labeler, frames, labels, caught)
     return 0
+
+
+def _print_label_rates(labeler, frames, labels, caught):
+    """Print how often each marker was labeled, then the warnings ``predict`` raised (``caught``), on stderr."""
+    from .sanity import marker_label_rates
+
+    rates = marker_label_rates(labeler, frames, labels, warn=False)
+    print("Share of frames with each marker labeled (trained: of the training frames that held it):")
+    for name, row in rates.iterrows():
+        trained = "" if np.isnan(row["trained %"]) else f"  trained {row['trained %']:5.1f}%"
+        print(f"  {name:<6} {row['labeled %']:5.1f}%{trained}{'  <- few labels' if row['flagged'] else ''}")
+    for warning in caught:
+        if issubclass(warning.category, UserWarning):
+            print(f"Warning: {warning.message}", file=sys.stderr)
 
 
 def _evaluate(args) -> int:
@@ -298,6 +347,7 @@ def _evaluate(args) -> int:
     from .simulation import simulate_frames
 
     labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode, args.relaxed_search)
+    labeler.set_params(n_jobs=args.n_jobs, verbose=1)
     model = labeler.model_
     if not 0 <= args.occlusions < model.n_markers:
         raise ValueError(
@@ -307,7 +357,8 @@ def _evaluate(args) -> int:
     if args.ghosts < 0:
         raise ValueError(f"--ghosts {args.ghosts}: the number of stray points must be >= 0")
     frames, truth = [], []
-    for path in args.trials:
+    trials = _expand_trials(args.trials)
+    for path in trials:
         f, lab, _ = _read_trial(path, model, args.on_missing, args.subject)
         if args.occlusions or args.ghosts:
             arrays, _ = frames_to_markers(f, lab, model.n_markers)
@@ -318,10 +369,10 @@ def _evaluate(args) -> int:
         frames += list(f)
         truth += list(lab)
     if not frames:
-        raise ValueError(f"nothing to evaluate: {', '.join(args.trials)} hold no frame")
+        raise ValueError(f"nothing to evaluate: {', '.join(map(str, trials))} hold no frame")
     what = (f"{args.occlusions} simulated occlusions and {args.ghosts} ghosts per frame"
             if args.occlusions or args.ghosts else "raw clouds")
-    _label_and_report(labeler, frames, truth, f"{len(frames)} frames of {len(args.trials)} trials ({what})")
+    _label_and_report(labeler, frames, truth, f"{len(frames)} frames of {len(trials)} trials ({what})")
     return 0
 
 
@@ -415,7 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     train = sub.add_parser("train", help="fit a labeler on labeled trials and save it", epilog=_MODEL_SAFETY)
-    train.add_argument("trials", nargs="+", help="labeled C3D, TRC, CSV or TSV files")
+    train.add_argument("trials", nargs="+", help=_TRIALS_HELP)
     train.add_argument("-o", "--output", required=True, help=_OUTPUT_MODEL_HELP)
     train.add_argument("--markers", help="comma-separated marker names (default: the Helen Hayes set)")
     train.add_argument("--target-hit-rate", type=float, default=0.9999, help="default 0.9999")
@@ -432,7 +483,7 @@ def build_parser() -> argparse.ArgumentParser:
                             "or the file itself")
     train.add_argument("--on-missing", choices=["raise", "ignore"], default="raise", help=_ON_MISSING_HELP)
     train.add_argument("--subject", help=_SUBJECT_HELP)
-    train.add_argument("--n-jobs", type=int, default=None, help="parallel jobs (default 1)")
+    train.add_argument("--n-jobs", type=int, default=_N_CORES, help=_N_JOBS_HELP)
     train.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     train.set_defaults(run=_train)
 
@@ -450,11 +501,12 @@ def build_parser() -> argparse.ArgumentParser:
     label.add_argument("--rename-unlabeled", action="store_true",
                        help="C3D from a C3D: name the points that no model marker labels *N, not by the "
                             "lab's names of markers outside the model (LFHD, C7)")
+    label.add_argument("--n-jobs", type=int, default=_N_CORES, help=_N_JOBS_HELP)
     label.set_defaults(run=_label)
 
     evaluate = sub.add_parser("evaluate", help="per-marker FA / FO / recall on labeled trials", epilog=_MODEL_SAFETY)
     evaluate.add_argument("model", help=_MODEL_HELP)
-    evaluate.add_argument("trials", nargs="+", help="labeled C3D, TRC, CSV or TSV files")
+    evaluate.add_argument("trials", nargs="+", help=_TRIALS_HELP)
     evaluate.add_argument("--occlusions", type=int, default=0,
                           help="markers removed per frame (default 0: the raw clouds as recorded)")
     evaluate.add_argument("--ghosts", type=int, default=0, help="stray points added per frame (default 0)")
@@ -464,6 +516,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
     evaluate.add_argument("--completion-mode", choices=_COMPLETION_MODES, help=_COMPLETION_MODE_HELP)
     evaluate.add_argument("--relaxed-search", action=argparse.BooleanOptionalAction, help=_RELAXED_SEARCH_HELP)
+    evaluate.add_argument("--n-jobs", type=int, default=_N_CORES, help=_N_JOBS_HELP)
     evaluate.set_defaults(run=_evaluate)
 
     demo = sub.add_parser("demo", help="fit on synthetic people, label held-out ones, print the table")

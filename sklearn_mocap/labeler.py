@@ -33,9 +33,10 @@ from .ensemble._strategies import STRATEGIES
 from .frames import check_frames, check_labels, frames_to_csr, frames_to_markers
 from .markers import MarkerModel, get_marker_model
 from .metrics import labeling_score
-from .sanity import CaptureMismatchWarning, check_capture, learn_profile
+from .sanity import CaptureMismatchWarning, LabelRateWarning, check_capture, label_rate_message, learn_profile
 from .solver import CompletionSolver, PartialSolver
 from .utils._persistence import ParametersAddedLaterMixin, VersionStampMixin
+from .utils._progress import progress_context
 from .verifier import GeometricAdaBoostVerifier
 
 __all__ = ["MarkerLabeler"]
@@ -199,12 +200,17 @@ def _merge(offsets, ensemble_labels, completion_labels, n_markers):
     return labels
 
 
-def _fit_completion(solver, arrays, groups, clutter, climb_orders=True):
-    """``solver`` fitted on one training set (a helper that ``Parallel`` can send to a worker)."""
-    if climb_orders:
-        return solver.fit(arrays, groups=groups, clutter=clutter)
-    solver._validate_params()
-    return solver._fit(arrays, groups, clutter, climb_orders=False)
+def _fit_completion(solver, arrays, groups, clutter, climb_orders=True, verbose=0, who="CompletionSolver"):
+    """``solver`` fitted on one training set (a helper that ``Parallel`` can send to a worker).
+
+    With ``verbose``, its stages print their progress lines named ``who``
+    (in the worker, which writes to the same terminal).
+    """
+    with progress_context(verbose, who):
+        if climb_orders:
+            return solver.fit(arrays, groups=groups, clutter=clutter)
+        solver._validate_params()
+        return solver._fit(arrays, groups, clutter, climb_orders=False)
 
 
 def _label_chunk(ensemble, completion, frames, mode, evidence=True):
@@ -283,6 +289,7 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
     n_jobs : int or None, default=None
         Parallel fits and chunks of frames in ``predict``; results do not depend on it.
     verbose : int, default=0
+        Print progress (fit's stages, the completion solver's included; labeling per 512 frames).
 
     Attributes
     ----------
@@ -422,7 +429,9 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
                 template = _completion_template(self.completion_solver)
             template.set_params(solver__markers=model, solver__subset=None, solver__random_state=completion_seed)
             if self.verbose:
-                print(f"[MarkerLabeler] fitting the completion solver on all {len(arrays)} frames")
+                print(f"[MarkerLabeler] fitting the completion solver on all {len(arrays)} frames, and its twin "
+                      f"on the ensemble's {len(self.ensemble_.fit_index_)} fitting frames (it measures "
+                      "completion_hit_rates_)", flush=True)
             # All training people: the completion solver needs no held-out people of its own,
             # and every person more widens what it accepts of new ones. Its confidence is
             # measured by a twin that never saw the validation people.
@@ -442,15 +451,19 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
             # The twin labels the validation frames once: its search orders are not climbed
             # (the climb only speeds the search up, and it costs more than it saves on one pass).
             self.completion_, twin = Parallel(n_jobs=n_workers)(
-                delayed(_fit_completion)(clone(template).set_params(n_jobs=inner_jobs), *training, climb)
-                for training, climb in zip(training_sets, (True, False))
+                delayed(_fit_completion)(clone(template).set_params(n_jobs=inner_jobs), *training, climb,
+                                         self.verbose, who)
+                for training, climb, who in zip(training_sets, (True, False), ("CompletionSolver", "twin"))
             )
+            if self.verbose:
+                print(f"[MarkerLabeler] completion solver fitted ({time.perf_counter() - tic:.0f} s so far); "
+                      "measuring its hit rates on the validation frames", flush=True)
             self.completion_.set_params(n_jobs=self.n_jobs)
             self.completion_hit_rates_ = self._measure_completion(twin.set_params(n_jobs=self.n_jobs))
         self.n_features_in_ = 3 * model.n_markers
         self.fit_seconds_ = time.perf_counter() - tic
         if self.verbose:
-            print(f"[MarkerLabeler] fitted in {self.fit_seconds_:.0f} s")
+            print(f"[MarkerLabeler] fitted in {self.fit_seconds_:.0f} s", flush=True)
         return self
 
     def _measure_completion(self, completion):
@@ -482,13 +495,24 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
         chunks = [frames[i : i + _CHUNK_FRAMES] for i in range(0, len(frames), _CHUNK_FRAMES)]
         # complete=False on a fitted labeler labels with the ensemble alone (the paper's method).
         completion = self.completion_ if self.complete else None
+        tic = time.perf_counter()
         if len(chunks) == 1:
             outputs = [_label_chunk(self.ensemble_, completion, chunks[0], self.completion_mode, evidence)]
         else:
-            outputs = Parallel(n_jobs=self.n_jobs)(
+            # As a generator, in order: each chunk's progress line as it is done.
+            done = Parallel(n_jobs=self.n_jobs, return_as="generator")(
                 delayed(_label_chunk)(self.ensemble_, completion, chunk, self.completion_mode, evidence)
                 for chunk in chunks
             )
+            outputs, n_done = [], 0
+            for output, chunk in zip(done, chunks):
+                outputs.append(output)
+                n_done += len(chunk)
+                if self.verbose and n_done < len(frames):
+                    print(f"[MarkerLabeler] labeled {n_done}/{len(frames)} frames "
+                          f"({time.perf_counter() - tic:.1f} s)", flush=True)
+        if self.verbose:
+            print(f"[MarkerLabeler] labeled {len(frames)} frames ({time.perf_counter() - tic:.1f} s)", flush=True)
         # Without evidence, a pass alone returns labels only (None for the rest). Points not searched: unlabeled.
         sizes = [len(frame) for frame in given]
         fills = (-1, 0, np.nan, 0)
@@ -506,6 +530,10 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
         if self.capture_checks == "off" or getattr(self, "capture_profile_", None) is None:
             return False
         report = self.check_capture(frames, labels)
+        if report.low_markers:
+            # The labels given stay: the markers flagged are missing from many frames, not wrong.
+            presence = getattr(self.capture_profile_, "marker_presence", None)
+            warnings.warn(label_rate_message(report, self.model_.names, presence), LabelRateWarning, stacklevel=4)
         if report.ok:
             return False
         action = "their labels are left out" if self.capture_checks == "drop" else "their labels are kept"

@@ -10,6 +10,13 @@ labeled says so). :class:`CaptureProfile` holds what
 batch-level statistics: medians over frames, so that ghosts and occlusions
 of single frames do not decide), returning a :class:`CaptureReport`.
 
+A batch can also look right as a whole and still miss some markers: a model
+trained on walks labels the knees and feet of a static standing trial in few
+frames or none, as the training trials never held that pose.
+:func:`marker_label_rates` reports per marker how often it was labeled and
+warns (:class:`LabelRateWarning`) when a marker the training frames held in
+most frames gets labeled in few of the batch's frames.
+
 Handedness is not checked: a mirrored capture is a mirror-image body, which
 the labeler labels as its mirror image (every left/right pair swapped),
 and nothing in the lower-body markers tells the two apart. The placement
@@ -24,7 +31,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["CaptureMismatchWarning", "CaptureProfile", "CaptureReport", "check_capture", "learn_profile"]
+__all__ = [
+    "CaptureMismatchWarning", "CaptureProfile", "CaptureReport", "LabelRateWarning", "check_capture",
+    "learn_profile", "marker_label_rates",
+]
 
 #: Fewest frames of four points or more for a verdict on a batch (one frame's spread says little).
 MIN_FRAMES = 10
@@ -42,10 +52,22 @@ SIZE_FACTOR = 1.25
 #: markers) below which a batch is in doubt: what training-like frames give is far above it,
 #: a capture the verifier's intervals do not fit (other sizes, units) gets next to none.
 MIN_LABEL_RATE = 0.15
+#: A marker labeled in less than this share of the frames its training frames held it in (among frames
+#: with as many points as the model has markers) is flagged: a pose, or a placement, the training lacked.
+MARKER_RATE_FACTOR = 0.5
 
 
 class CaptureMismatchWarning(UserWarning):
     """A capture does not look like the training frames (axis, units or body size): its labels are in doubt."""
+
+
+class LabelRateWarning(UserWarning):
+    """Some markers got labeled in far fewer frames than the training frames held them: a pose not trained on?
+
+    The labels given are kept (they are as right as ever); the markers flagged
+    are missing from many frames. Filter it like any warning, e.g.
+    ``warnings.simplefilter("ignore", LabelRateWarning)``.
+    """
 
 
 @dataclass(frozen=True)
@@ -70,6 +92,10 @@ class CaptureProfile:
         The smallest and largest body size of a training person (of a
         frame, without groups), relative to ``pair_distance`` (see
         :func:`body_sizes`).
+    marker_presence : ndarray of shape (n_markers,) or None
+        Per marker, the share of the training frames with as many points as
+        the model has markers in which it is present (``None``: a profile
+        learned before it was measured).
     """
 
     vertical_axis: int
@@ -78,6 +104,7 @@ class CaptureProfile:
     marker_extent: float
     pair_distance: np.ndarray = field(repr=False)
     size_range: tuple
+    marker_presence: np.ndarray | None = field(default=None, repr=False)
 
 
 @dataclass(frozen=True)
@@ -101,6 +128,12 @@ class CaptureReport:
         has markers (``None``: no labels given, or no such frame).
     problems : tuple of str
         What does not look like the training frames, one sentence each.
+    marker_rates : ndarray of shape (n_markers,) or None
+        Per marker, the share of those frames in which it is labeled.
+    low_markers : tuple of int
+        The markers labeled in less than ``MARKER_RATE_FACTOR`` of the share
+        of training frames that held them (see :func:`marker_label_rates`);
+        they do not make the report fail (``ok``): the labels stay.
     """
 
     n_frames: int
@@ -109,6 +142,8 @@ class CaptureReport:
     body_size: float | None
     label_rate: float | None = None
     problems: tuple = ()
+    marker_rates: np.ndarray | None = field(default=None, repr=False)
+    low_markers: tuple = ()
 
     @property
     def ok(self) -> bool:
@@ -176,6 +211,8 @@ def learn_profile(frames, marker_arrays, vertical_axis, groups=None):
     sizes = body_sizes(arrays, pair)
     groups = np.arange(len(arrays)) if groups is None else np.asarray(groups)
     per_person = [np.nanmedian(sizes[groups == g]) for g in np.unique(groups) if np.isfinite(sizes[groups == g]).any()]
+    full = np.array([len(f) >= arrays.shape[1] for f in frames], dtype=bool)
+    present = ~np.isnan(arrays[full] if full.any() else arrays).any(axis=2)
     return CaptureProfile(
         vertical_axis=int(vertical_axis),
         vertical_ratio=float(np.median(_vertical_ratio(spread, vertical_axis))) if len(spread) else np.nan,
@@ -183,6 +220,7 @@ def learn_profile(frames, marker_arrays, vertical_axis, groups=None):
         marker_extent=float(np.median(marker_extent)) if len(marker_extent) else np.nan,
         pair_distance=pair,
         size_range=(float(min(per_person)), float(max(per_person))) if per_person else (np.nan, np.nan),
+        marker_presence=present.mean(axis=0) if len(present) else None,
     )
 
 
@@ -229,17 +267,20 @@ def check_capture(profile, frames, marker_arrays=None):
     low, high = profile.marker_extent / profile.cloud_extent / UNITS_FACTOR, UNITS_FACTOR
     if np.isfinite(ratio) and np.isfinite(low) and not low <= ratio <= high:
         problems.append(f"units: the frames are {ratio:.3g} times the size of the training frames{_units_hint(ratio)}")
-    size = rate = None
+    size = rate = marker_rates = None
+    low = ()
     if marker_arrays is not None:
         arrays = np.asarray(marker_arrays, dtype=float)
-        full = np.array([len(f) >= arrays.shape[1] for f in frames])
-        if full.sum() >= MIN_FRAMES:
-            rate = float((~np.isnan(arrays[full]).any(axis=2)).mean())
+        marker_rates = _marker_rates(frames, arrays)
+        if marker_rates is not None:
+            rate = float(marker_rates.mean())
             if rate < MIN_LABEL_RATE:
                 problems.append(
                     f"labels: {100 * rate:.1f} % of the markers labeled in frames with points enough for all, the "
                     f"frames {ratio:.3g} times the size of the training frames (another body size, or units?)"
                 )
+            else:
+                low = _low_markers(profile, marker_rates)
         sizes = body_sizes(arrays, profile.pair_distance)
         if np.isfinite(sizes).sum() >= MIN_SIZE_FRAMES:
             size = float(np.nanmedian(sizes))
@@ -249,4 +290,115 @@ def check_capture(profile, frames, marker_arrays=None):
                     f"body size: the labeled bodies are {size:.2f} times the training's median, outside the "
                     f"training people's {smallest:.2f}-{largest:.2f} by more than a factor {SIZE_FACTOR}"
                 )
-    return CaptureReport(len(spread), median_spread, ratio, size, rate, tuple(problems))
+    return CaptureReport(len(spread), median_spread, ratio, size, rate, tuple(problems), marker_rates, low)
+
+
+def _marker_rates(frames, arrays):
+    """Per marker, the share of the frames with as many points as markers in which it is labeled (``None``:
+    fewer than ``MIN_FRAMES`` such frames)."""
+    full = np.array([len(f) >= arrays.shape[1] for f in frames], dtype=bool)
+    if full.sum() < MIN_FRAMES:
+        return None
+    return (~np.isnan(arrays[full]).any(axis=2)).mean(axis=0)
+
+
+def _low_markers(profile, marker_rates):
+    """The markers labeled in less than ``MARKER_RATE_FACTOR`` of their training presence (of the batch's best
+    marker's share, for a profile without it)."""
+    presence = getattr(profile, "marker_presence", None)
+    reference = np.full(len(marker_rates), marker_rates.max()) if presence is None else np.asarray(presence)
+    return tuple(int(m) for m in np.flatnonzero(marker_rates < MARKER_RATE_FACTOR * reference))
+
+
+def label_rate_message(report, names, presence=None):
+    """The :class:`LabelRateWarning` sentence for the ``low_markers`` of ``report`` (marker ``names``)."""
+    low = report.low_markers
+    rates = ", ".join(f"{names[m]}{' labeled' if k == 0 else ''} in {100 * report.marker_rates[m]:.0f} %"
+                      for k, m in enumerate(low))
+    trained = "" if presence is None else (
+        "; the training frames held them in " + ", ".join(f"{100 * presence[m]:.0f} %" for m in low))
+    return (f"{rates} of frames (of the {report.n_frames} frames with points enough for all markers{trained}): "
+            "was this pose in the training trials (a static trial: train on static trials too), or are these "
+            "markers missing from the capture?")
+
+
+def marker_label_rates(labeler, X, labels=None, *, warn=True):
+    """Per marker, how often a fitted labeler labels it in a batch of frames, and whether that is too seldom.
+
+    A batch-level check, as cheap as counting: a marker is flagged when the
+    share of frames (with as many points as the model has markers) in which
+    it is labeled is under ``MARKER_RATE_FACTOR`` of the share of training
+    frames that held it. Which markers are present in a capture is not
+    known without its labels: a flagged marker is either missing from the
+    capture or, more often, in a pose the training frames lacked (a model
+    trained on walks labels few knees and feet of a static standing trial).
+    A batch of fewer than ``MIN_FRAMES`` such frames flags nothing, and a
+    batch that fails :func:`check_capture`'s own label-rate rule (next to
+    nothing labeled) is that rule's to report.
+
+    Parameters
+    ----------
+    labeler : MarkerLabeler
+        Fitted.
+    X : list of array-like of shape (n_points, 3) or padded 3-D array
+        The frames.
+    labels : list of ndarray of shape (n_points,), optional
+        Their labels (from ``labeler.predict``); without them the frames are
+        labeled first, with the capture checks off.
+    warn : bool, default=True
+        Warn (:class:`LabelRateWarning`) when a marker is flagged.
+
+    Returns
+    -------
+    rates : pandas.DataFrame
+        One row per marker, in model order: ``labeled %`` (of all frames),
+        ``trained %`` (of the training frames that held it; NaN for a model
+        saved before it was measured) and ``flagged``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn_mocap import MarkerLabeler
+    >>> from sklearn_mocap.datasets import make_synthetic_gait
+    >>> from sklearn_mocap.sanity import marker_label_rates
+    >>> data = make_synthetic_gait(n_people=3, n_frames_per_person=40, random_state=0)
+    >>> labeler = MarkerLabeler(max_solver_size=2, target_hit_rate=0.9, random_state=0)
+    >>> labeler = labeler.fit(data.frames, data.labels, groups=data.groups)
+    >>> rates = marker_label_rates(labeler, data.frames[:40])
+    >>> list(rates.columns), len(rates)
+    (['labeled %', 'trained %', 'flagged'], 15)
+    """
+    import pandas as pd
+
+    from .frames import check_frames, frames_to_markers
+
+    frames = check_frames(X)
+    if labels is None:
+        labels = labeler._label(frames, evidence=False, checks=False)[0]
+    names = labeler.model_.names
+    profile = getattr(labeler, "capture_profile_", None)
+    if profile is None:
+        # A model saved before the capture checks: the label rates alone, against the batch's best marker.
+        arrays, _ = frames_to_markers(frames, labels, len(names))
+        rates = _marker_rates(frames, arrays)
+        low = () if rates is None or rates.mean() < MIN_LABEL_RATE else _low_markers(None, rates)
+        report = CaptureReport(int(sum(len(f) >= len(names) for f in frames)), None, None, None,
+                               marker_rates=rates, low_markers=low)
+    else:
+        report = labeler.check_capture(frames, labels)
+    counts = np.zeros(len(names), dtype=np.int64)
+    for lab in labels:
+        counts[np.unique(lab[lab >= 0])] += 1
+    presence = getattr(profile, "marker_presence", None)
+    flagged = np.zeros(len(names), dtype=bool)
+    flagged[list(report.low_markers)] = True
+    if warn and report.low_markers:
+        warnings.warn(label_rate_message(report, names, presence), LabelRateWarning, stacklevel=2)
+    return pd.DataFrame(
+        {
+            "labeled %": 100 * counts / max(len(labels), 1),
+            "trained %": np.full(len(names), np.nan) if presence is None else 100 * np.asarray(presence),
+            "flagged": flagged,
+        },
+        index=pd.Index(names, name="marker"),
+    )

@@ -172,9 +172,9 @@ def test_real_file_errors(gait_mcgill, tmp_path):
 
 
 def test_load_gait_selection(gait_mcgill, gait_all):
-    default = load_gait(gait_mcgill)
-    assert set(default.trial_types) == {"Straight", "Turn"}
-    assert len(default.frames) == 2831 + 4065
+    default = load_gait(gait_mcgill)  # static trials with the walks (issue 34)
+    assert set(default.trial_types) == {"Static", "Straight", "Turn"}
+    assert len(default.frames) == 2114 + 2831 + 4065
     some = load_gait(gait_mcgill, subjects=["HC030A", "HC002D"], trial_types=["Turn"])
     assert some.subjects == ["HC002D", "HC030A"]
     assert some.trial_names == ["HC002D/Turn/HC002D25", "HC030A/Turn/HC030A22"]

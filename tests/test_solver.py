@@ -346,7 +346,7 @@ def test_climbing_never_costs_more_nodes_on_its_own_clouds(occlusion_solver, peo
 @pytest.mark.real_data
 def test_real_frames_missing_a_marker_rarely_get_a_wrong_answer(gait_mcgill):
     people = ["HC030A", "HC032A", "HC033A", "HC038A", "HC039A", "HC050A"]
-    data = load_gait(gait_mcgill, subjects=people + ["HC036A"])
+    data = load_gait(gait_mcgill, subjects=people + ["HC036A"], trial_types=("Straight", "Turn"))
     groups = np.asarray(data.groups)
     complete = ~np.isnan(data.marker_arrays[:, :, 0]).any(axis=1)
     train = (groups != "HC036A") & complete

@@ -448,7 +448,7 @@ def test_real_held_out_people(gait_mcgill):
     pair; the full cross-validation is in benchmarks/results/verifier.md.
     """
     held_out = ["HC033A", "HC036A"]
-    data = load_gait(gait_mcgill, exclude_trials=[BAD_TRIAL])
+    data = load_gait(gait_mcgill, trial_types=("Straight", "Turn"), exclude_trials=[BAD_TRIAL])
     train = np.flatnonzero(~np.isin(data.groups, held_out))[::4]
     X, y, w, details = make_verifier_table(
         data.marker_arrays[train], mirror=HELEN_HAYES.mirror, random_state=0, return_details=True

@@ -147,7 +147,7 @@ def _stack(plan: list, model: MarkerModel, on_missing: str, cache: bool, mixed_r
 def load_gait(
     path=None,
     markers="helen-hayes",
-    trial_types=("Straight", "Turn"),
+    trial_types=None,
     subjects=None,
     *,
     exclude_trials=(),
@@ -177,9 +177,13 @@ def load_gait(
         The data folder; default: :func:`gait_mcgill_path` (``required=True``).
     markers : str, sequence of str or MarkerModel, default='helen-hayes'
         The marker model to read (the 15 lower-body markers by default).
-    trial_types : sequence of str or None, default=('Straight', 'Turn')
+    trial_types : sequence of str or None, default=None
         Trial folders to load: ``'Static'``, ``'Straight'``, ``'Turn'``;
-        ``None`` loads all.
+        ``None`` loads all, the static standing trials with the walks: a
+        labeler fitted on walks alone labels few knees and feet of a static
+        trial (a pose it never saw), and every session starts with one.
+        ``('Straight', 'Turn')`` loads the walks only (what the benchmarks
+        fit on).
     subjects : sequence of str, optional
         Subject folders to load (e.g. ``['HC002D', 'HC030A']``); default all.
     exclude_trials : sequence of str, default=()

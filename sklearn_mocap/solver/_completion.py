@@ -191,6 +191,7 @@ class CompletionSolver(BaseEstimator):
         template = _default_solver() if self.solver is None else self.solver
         solver = clone(template).set_params(n_jobs=self.n_jobs)
         solver._validate_params()
+        # Its stages print where a caller's verbose opened a progress context (MarkerLabeler.fit's).
         return self._set_solver(solver._fit(X, groups, clutter, climb_orders=climb_orders))
 
     def _search_budget(self):

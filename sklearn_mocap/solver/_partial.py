@@ -15,6 +15,7 @@ fitted solver is :class:`~sklearn_mocap.solver.CompletionSolver`.
 from __future__ import annotations
 
 import numbers
+import time
 
 import numpy as np
 from sklearn.base import BaseEstimator, _fit_context, clone
@@ -28,6 +29,7 @@ from ..frames import check_frames, check_labels, check_marker_arrays, frames_to_
 from ..markers import MarkerModel, get_marker_model
 from ..utils import numba_threads
 from ..utils._persistence import ParametersAddedLaterMixin
+from ..utils._progress import progress
 from ..verifier import GeometricAdaBoostVerifier, make_verifier_table
 from ._augmentation import (
     _check_clutter,
@@ -302,6 +304,8 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
                 marker_arrays, groups, clutter = _joined((marker_arrays, groups, clutter), placed)
         rng = check_random_state(self.random_state)
         seed_table, seed_verifier = rng.randint(np.iinfo(np.int32).max, size=2)
+        tic = time.perf_counter()
+        progress(f"{len(marker_arrays)} training frames with their augmented copies: building the verifier's table")
         # make_verifier_table's severities (2, 2, 3, 'random'), capped for two-marker subsets.
         severities = tuple(k if k == "random" else min(k, self.subset_.size) for k in (2, 2, 3, "random"))
         table, target, severity, details = make_verifier_table(
@@ -316,7 +320,9 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         self.verifier_ = clone(template).set_params(markers=sub_model, random_state=seed_verifier)
         row_groups = None if groups is None else groups[details.frame]
         problem = self.verifier_._prepare(table, target, sample_weight=severity, groups=row_groups)
+        progress(f"boosting the verifier on {len(table)} labelings", tic)
         self.verifier_._solve(problem)
+        progress(f"verifier boosted: {len(self.verifier_.feature_kinds_)} features; mining hard negatives", tic)
         mining = _mining_frames(
             marker_arrays, self.n_mining_frames, self.n_occlusions, rng, self.n_mining_ghosts, clutter=clutter
         )
@@ -333,10 +339,13 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
                 np.ascontiguousarray(marker_arrays[:, self.subset_], dtype=np.float64), v.feature_kinds_,
                 v.feature_markers_, v.vertical_axis_,
             )
+        progress(f"{self.n_mined_negatives_} hard negatives mined", tic)
         if self.max_occluded > 0 and climb_orders:
+            progress("climbing the search orders of sparse and dense frames", tic)
             # Last, so that the draws of everything above stay what they were without it.
             self._climb_completion_orders(given[0], given[2], rng)
         self.hit_rates_ = None
+        progress("fitted", tic)
         return self
 
     def _climb_completion_orders(self, marker_arrays, clutter, rng):
@@ -367,7 +376,8 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         mask = np.ones(len(points), dtype=np.bool_)
         sample = _frame_sample(points, offsets, _ORDER_FRAMES)
         self.n_mined_negatives_ = 0
-        for _ in range(self.n_mining_rounds):
+        for round_ in range(self.n_mining_rounds):
+            progress(f"mining round {round_ + 1}/{self.n_mining_rounds} ({self.n_mined_negatives_} negatives so far)")
             self._set_schedule(sample)
             result = self._search_csr(points, offsets, mask, max_solutions=_MINED_PER_FRAME)
             stored = np.arange(_MINED_PER_FRAME)[None, :] < np.minimum(result.n_solutions, _MINED_PER_FRAME)[:, None]
@@ -394,7 +404,9 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         mask = np.ones(len(points), dtype=np.bool_)
         sample = _frame_sample(points, offsets, _ORDER_FRAMES)
         no_fixed = np.full((len(offsets) - 1, self.subset_.size), -1, dtype=np.int64)
-        for _ in range(self.n_mining_rounds):
+        for round_ in range(self.n_mining_rounds):
+            progress(f"mining round {round_ + 1}/{self.n_mining_rounds} with occlusions "
+                     f"({self.n_mined_negatives_} negatives so far)")
             # A mining frame past its budget is left out: it has taught enough.
             with numba_threads(self.n_jobs):
                 _, _, n_best, solutions, _, _ = first_search(
