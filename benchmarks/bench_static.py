@@ -105,7 +105,8 @@ def label_condition(labeler, data, rows, seed):
         idx = np.flatnonzero(groups == person)
         person_truth = [truth[k] for k in idx]
         person_pred = [predicted[k] for k in idx]
-        per_person.append({"person": person, "frames": len(idx), **labeling_rates(person_truth, person_pred, N_MARKERS)})
+        rates = labeling_rates(person_truth, person_pred, N_MARKERS)
+        per_person.append({"person": person, "frames": len(idx), **rates})
         # One trial's check, as `label` runs it on a file: per person and trial type here.
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", LabelRateWarning)

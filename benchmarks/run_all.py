@@ -15,7 +15,9 @@ Runs, one process each, and writes into ``benchmarks/results/``:
    training frames and markers, peak memory (``speed.md``);
 4. ``bench_crosslab.py``: fitted on one lab, tested on the other (gait-mcgill
    and gait-gea, both directions), our labeler and the peers on the same
-   frames (``crosslab.md``).
+   frames (``crosslab.md``);
+5. ``bench_static.py``: static trials of held-out people, labeled by models
+   trained with and without static trials (``static.md``).
 
 The fitted labelers are shared between the steps through a cache folder of
 this run only (``fitted.py``), so every fit time reported was measured in
@@ -48,6 +50,7 @@ STEPS = {
     "peers": ("bench_peers.py", ["--max-frames", "300", "--max-real-frames", "800"], ["--quick"]),
     "speed": ("bench_speed.py", [], ["--quick"]),
     "crosslab": ("bench_crosslab.py", [], ["--quick"]),
+    "static": ("bench_static.py", [], ["--quick"]),
 }
 
 

@@ -338,8 +338,7 @@ def _print_label_rates(labeler, frames, labels, caught):
         trained = "" if np.isnan(row["trained %"]) else f"  trained {row['trained %']:5.1f}%"
         print(f"  {name:<6} {row['labeled %']:5.1f}%{trained}{'  <- few labels' if row['flagged'] else ''}")
     for warning in caught:
-        if issubclass(warning.category, UserWarning):
-            print(f"Warning: {warning.message}", file=sys.stderr)
+        print(f"Warning: {warning.message}", file=sys.stderr)
 
 
 def _evaluate(args) -> int:

@@ -33,7 +33,7 @@ from .ensemble._strategies import STRATEGIES
 from .frames import check_frames, check_labels, frames_to_csr, frames_to_markers
 from .markers import MarkerModel, get_marker_model
 from .metrics import labeling_score
-from .sanity import CaptureMismatchWarning, LabelRateWarning, check_capture, label_rate_message, learn_profile
+from .sanity import CaptureMismatchWarning, LabelRateWarning, _label_rate_message, check_capture, learn_profile
 from .solver import CompletionSolver, PartialSolver
 from .utils._persistence import ParametersAddedLaterMixin, VersionStampMixin
 from .utils._progress import progress_context
@@ -282,9 +282,8 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
         frame keeps those nearest its densest body-sized region, the others come back
         unlabeled. Above real gait captures' raw clouds. ``None``: no bound.
     capture_checks : {'drop', 'warn', 'off'}, default='drop'
-        Check that a batch looks like the training frames (:meth:`check_capture`): ``'drop'``
-        warns (:class:`~sklearn_mocap.sanity.CaptureMismatchWarning`) and leaves it unlabeled
-        rather than confidently wrong, ``'warn'`` keeps the labels.
+        Check that a batch looks like the training frames (:meth:`check_capture`): ``'drop'`` warns
+        (:class:`~sklearn_mocap.sanity.CaptureMismatchWarning`), leaving it unlabeled; ``'warn'`` keeps the labels.
     random_state : int, RandomState instance or None, default=None
     n_jobs : int or None, default=None
         Parallel fits and chunks of frames in ``predict``; results do not depend on it.
@@ -533,7 +532,7 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
         if report.low_markers:
             # The labels given stay: the markers flagged are missing from many frames, not wrong.
             presence = getattr(self.capture_profile_, "marker_presence", None)
-            warnings.warn(label_rate_message(report, self.model_.names, presence), LabelRateWarning, stacklevel=4)
+            warnings.warn(_label_rate_message(report, self.model_.names, presence), LabelRateWarning, stacklevel=4)
         if report.ok:
             return False
         action = "their labels are left out" if self.capture_checks == "drop" else "their labels are kept"

@@ -11,8 +11,8 @@ batch-level statistics: medians over frames, so that ghosts and occlusions
 of single frames do not decide), returning a :class:`CaptureReport`.
 
 A batch can also look right as a whole and still miss some markers: a model
-trained on walks labels the knees and feet of a static standing trial in few
-frames or none, as the training trials never held that pose.
+trained on walks may label some markers of a static standing trial (the toes
+of feet side by side) in few frames or none, a pose its training never held.
 :func:`marker_label_rates` reports per marker how often it was labeled and
 warns (:class:`LabelRateWarning`) when a marker the training frames held in
 most frames gets labeled in few of the batch's frames.
@@ -268,7 +268,7 @@ def check_capture(profile, frames, marker_arrays=None):
     if np.isfinite(ratio) and np.isfinite(low) and not low <= ratio <= high:
         problems.append(f"units: the frames are {ratio:.3g} times the size of the training frames{_units_hint(ratio)}")
     size = rate = marker_rates = None
-    low = ()
+    low_markers = ()
     if marker_arrays is not None:
         arrays = np.asarray(marker_arrays, dtype=float)
         marker_rates = _marker_rates(frames, arrays)
@@ -280,7 +280,7 @@ def check_capture(profile, frames, marker_arrays=None):
                     f"frames {ratio:.3g} times the size of the training frames (another body size, or units?)"
                 )
             else:
-                low = _low_markers(profile, marker_rates)
+                low_markers = _low_markers(profile, marker_rates)
         sizes = body_sizes(arrays, profile.pair_distance)
         if np.isfinite(sizes).sum() >= MIN_SIZE_FRAMES:
             size = float(np.nanmedian(sizes))
@@ -290,7 +290,7 @@ def check_capture(profile, frames, marker_arrays=None):
                     f"body size: the labeled bodies are {size:.2f} times the training's median, outside the "
                     f"training people's {smallest:.2f}-{largest:.2f} by more than a factor {SIZE_FACTOR}"
                 )
-    return CaptureReport(len(spread), median_spread, ratio, size, rate, tuple(problems), marker_rates, low)
+    return CaptureReport(len(spread), median_spread, ratio, size, rate, tuple(problems), marker_rates, low_markers)
 
 
 def _marker_rates(frames, arrays):
@@ -310,7 +310,7 @@ def _low_markers(profile, marker_rates):
     return tuple(int(m) for m in np.flatnonzero(marker_rates < MARKER_RATE_FACTOR * reference))
 
 
-def label_rate_message(report, names, presence=None):
+def _label_rate_message(report, names, presence=None):
     """The :class:`LabelRateWarning` sentence for the ``low_markers`` of ``report`` (marker ``names``)."""
     low = report.low_markers
     rates = ", ".join(f"{names[m]}{' labeled' if k == 0 else ''} in {100 * report.marker_rates[m]:.0f} %"
@@ -357,16 +357,19 @@ def marker_label_rates(labeler, X, labels=None, *, warn=True):
 
     Examples
     --------
-    >>> import numpy as np
+    A tiny ensemble alone (``complete=False``) fits in seconds:
+
     >>> from sklearn_mocap import MarkerLabeler
     >>> from sklearn_mocap.datasets import make_synthetic_gait
+    >>> from sklearn_mocap.ensemble import GreedyBottomUp
     >>> from sklearn_mocap.sanity import marker_label_rates
-    >>> data = make_synthetic_gait(n_people=3, n_frames_per_person=40, random_state=0)
-    >>> labeler = MarkerLabeler(max_solver_size=2, target_hit_rate=0.9, random_state=0)
+    >>> data = make_synthetic_gait(n_people=3, n_frames_per_person=20, random_state=0)
+    >>> labeler = MarkerLabeler(complete=False, max_solver_size=2, target_hit_rate=0.9,
+    ...                         strategy=GreedyBottomUp(max_candidates=2), random_state=0)
     >>> labeler = labeler.fit(data.frames, data.labels, groups=data.groups)
-    >>> rates = marker_label_rates(labeler, data.frames[:40])
-    >>> list(rates.columns), len(rates)
-    (['labeled %', 'trained %', 'flagged'], 15)
+    >>> rates = marker_label_rates(labeler, data.frames, warn=False)
+    >>> list(rates.columns), rates["trained %"].tolist()[:3]
+    (['labeled %', 'trained %', 'flagged'], [100.0, 100.0, 100.0])
     """
     import pandas as pd
 
@@ -393,7 +396,7 @@ def marker_label_rates(labeler, X, labels=None, *, warn=True):
     flagged = np.zeros(len(names), dtype=bool)
     flagged[list(report.low_markers)] = True
     if warn and report.low_markers:
-        warnings.warn(label_rate_message(report, names, presence), LabelRateWarning, stacklevel=2)
+        warnings.warn(_label_rate_message(report, names, presence), LabelRateWarning, stacklevel=2)
     return pd.DataFrame(
         {
             "labeled %": 100 * counts / max(len(labels), 1),
