@@ -39,7 +39,7 @@ A ``.joblib`` model file is code: loading it runs whatever it holds, so use
 one only from someone you trust (``.skops`` files load without running code).
 
 ``train``, ``label`` and ``evaluate`` print what they are doing as they go
-(the fit's stages, labeling every 512 frames); ``--n-jobs`` defaults to the
+(the fit's stages, labeling every 128 frames); ``--n-jobs`` defaults to the
 machine's cores (results do not depend on it). ``label`` prints how often each
 marker was labeled, with a warning for a marker labeled in far fewer frames than
 the training frames held it (:func:`~sklearn_mocap.sanity.marker_label_rates`).

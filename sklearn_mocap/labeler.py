@@ -43,6 +43,8 @@ __all__ = ["MarkerLabeler"]
 
 #: Frames per task when labeling goes through ``Parallel`` (results do not depend on it).
 _CHUNK_FRAMES = 512
+#: Frames per task with ``verbose``: a progress line each (raw clouds of a static trial are searched slowly).
+_PROGRESS_CHUNK_FRAMES = 128
 
 
 def _budgeted_strategy(name):
@@ -288,7 +290,7 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
     n_jobs : int or None, default=None
         Parallel fits and chunks of frames in ``predict``; results do not depend on it.
     verbose : int, default=0
-        Print progress (fit's stages, the completion solver's included; labeling per 512 frames).
+        Print progress (fit's stages, the completion solver's included; labeling per 128 frames).
 
     Attributes
     ----------
@@ -491,7 +493,8 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
             return [], [], [], []
         # A frame of more than max_points points is searched over the points most likely to be the body's.
         frames, kept = prune_frames(given, self.max_points, getattr(self, "body_radius_", None))
-        chunks = [frames[i : i + _CHUNK_FRAMES] for i in range(0, len(frames), _CHUNK_FRAMES)]
+        size = min(_CHUNK_FRAMES, _PROGRESS_CHUNK_FRAMES) if self.verbose else _CHUNK_FRAMES
+        chunks = [frames[i : i + size] for i in range(0, len(frames), size)]
         # complete=False on a fitted labeler labels with the ensemble alone (the paper's method).
         completion = self.completion_ if self.complete else None
         tic = time.perf_counter()

@@ -173,7 +173,7 @@ def test_labeling_in_chunks_prints_each_chunk_and_labels_as_in_one(fitted_labele
     frames = _shuffled(load_gait(gait_mcgill, subjects=[NEW_PERSON], trial_types="Straight").frames[:60])
     labeler = fitted_labeler_small.set_params(verbose=0, n_jobs=1)
     whole = labeler.predict(frames)
-    monkeypatch.setattr(labeler_module, "_CHUNK_FRAMES", 25)
+    monkeypatch.setattr(labeler_module, "_PROGRESS_CHUNK_FRAMES", 25)  # verbose: chunks of 25
     chunked = labeler.set_params(verbose=1).predict(frames)
     out = capsys.readouterr().out
     assert "labeled 25/60 frames" in out and "labeled 50/60 frames" in out and "labeled 60 frames" in out
