@@ -1,7 +1,7 @@
 """Static trials of held-out people, labeled by a model trained with and without static trials (issue 34).
 
-    python benchmarks/bench_static.py                      # 3 folds, every 8th training frame
-    python benchmarks/bench_static.py --quick              # 2 folds, 2 test people, every 16th frame
+    python benchmarks/bench_static.py                      # 3 folds, every 12th training frame
+    python benchmarks/bench_static.py --quick              # 2 folds, every 16th frame, 100 walking frames
 
 Every gait session starts with a static standing trial, a pose the walks do
 not hold. On gait-mcgill (12 people, one static, one straight and one turning
@@ -62,13 +62,17 @@ N_MARKERS = 15
 RESULTS = HERE / "results"
 
 
-def training_rows(data, train_people, trial_types, step):
-    """Every ``step``-th frame of every chosen trial of the training people (the probable mislabel left out)."""
+def training_rows(data, train_people, trial_types, step, static_step):
+    """Every ``step``-th frame (``static_step``-th of a static trial) of every chosen trial of the training people.
+
+    The probable mislabel is left out.
+    """
     rows = []
     for trial in data.trial_names:
         subject, trial_type, _ = trial.split("/")
         if subject in train_people and trial_type in trial_types and trial != MISLABELED_TRIAL:
-            rows.append(np.flatnonzero(np.asarray(data.trials) == trial)[::step])
+            every = static_step if trial_type == "Static" else step
+            rows.append(np.flatnonzero(np.asarray(data.trials) == trial)[::every])
     return np.concatenate(rows)
 
 
@@ -119,7 +123,10 @@ def label_condition(labeler, data, rows, seed):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--folds", type=int, default=3, help="GroupKFold folds by person (default 3)")
-    parser.add_argument("--train-step", type=int, default=8, help="fit on every n-th frame of a trial (default 8)")
+    parser.add_argument("--train-step", type=int, default=12, help="fit on every n-th frame of a trial (default 12)")
+    parser.add_argument("--static-step", type=int, default=None,
+                        help="fit on every n-th frame of a static trial (default: --train-step)")
+    parser.add_argument("--folds-run", type=int, nargs="+", default=None, help="run these folds only (default all)")
     parser.add_argument("--walk-frames", type=int, default=300,
                         help="walking frames sampled per fold for the walks condition (default 300)")
     parser.add_argument("--n-jobs", type=int, default=1, help="jobs of a fit (default 1; results do not depend on it)")
@@ -128,15 +135,19 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.quick:
         args.folds, args.train_step, args.walk_frames = 2, 16, 100
+    if args.static_step is None:
+        args.static_step = args.train_step
     started, load_before, tic = datetime.now(), load_average(), time.perf_counter()
     data = load_gait(trial_types=("Static", "Straight", "Turn"))
     people = np.asarray(data.subjects)
     rows_out, person_rows, fits = [], [], []
     for fold, (train_idx, test_idx) in enumerate(GroupKFold(n_splits=args.folds).split(people, groups=people)):
+        if args.folds_run is not None and fold not in args.folds_run:
+            continue
         train_people, test_people = set(people[train_idx]), set(people[test_idx])
         print(f"fold {fold}: test {sorted(test_people)}", flush=True)
         for model_name, types in MODELS.items():
-            rows = training_rows(data, train_people, types, args.train_step)
+            rows = training_rows(data, train_people, types, args.train_step, args.static_step)
             labeler = fitted_labeler(
                 data.marker_arrays[rows], np.asarray(data.groups)[rows], clutter=training_clutter(data, rows),
                 n_jobs=args.n_jobs, random_state=0,
@@ -184,7 +195,8 @@ def write_report(args, argv, started, load_before, seconds, rows, person_rows, f
         f"- gait-mcgill, `GroupKFold({args.folds})` by person; two default `MarkerLabeler(random_state=0)` per "
         "fold, fitted on the training people's model markers and their other recorded points (labeled -1): "
         "`walks` on the Straight and Turn trials, `walks+static` on those and the Static trials. "
-        f"Every {args.train_step}th frame of every training trial; `HC040A/Straight/HC040A14` left out of training.",
+        f"Every {args.train_step}th frame of every training walk, every {args.static_step}th of a static trial; "
+        f"folds {'all' if args.folds_run is None else args.folds_run}; `HC040A/Straight/HC040A14` left out of training.",
         f"- Test: the held-out people's raw clouds as recorded, points shuffled: `static`, every frame of their "
         f"static trials; `walks`, {args.walk_frames} frames sampled per fold from their walking trials (seed = fold).",
         "- FA = wrong labels / labels given; recall = present markers labeled right / present markers (pooled "

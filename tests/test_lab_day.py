@@ -88,7 +88,7 @@ def test_a_static_trial_labeled_by_a_model_of_walks_warns_of_the_markers_it_miss
     fitted_labeler_small, static_of_new_person
 ):
     frames, data = static_of_new_person
-    with pytest.warns(LabelRateWarning, match=r"labeled in \d+ % of frames.*was this pose in the training trials"):
+    with pytest.warns(LabelRateWarning, match=r"labeled in \d+ %.* of frames.*was this pose in the training trials"):
         labels = fitted_labeler_small.predict(frames)
     rates = marker_label_rates(fitted_labeler_small, frames, labels, warn=False)
     assert list(rates.index) == list(fitted_labeler_small.model_.names)

@@ -361,14 +361,18 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
             marker_arrays[:, self.subset_], _CLIMB_SPARSE_FRAMES, n_occluded, rng, min_occlusions=n_occluded
         )
         dense = _mining_frames(marker_arrays, _CLIMB_DENSE_FRAMES, 0, rng, clutter=clutter, max_clutter=None)
+        orders = []
         with numba_threads(self.n_jobs):
-            self.sparse_order_, self.dense_order_ = (
-                climb_completion_order(
+            for kind, (points, offsets, _), max_nodes in (
+                ("sparse", sparse, _CLIMB_MAX_SPARSE_NODES), ("dense", dense, _CLIMB_MAX_NODES)
+            ):
+                tic = time.perf_counter()
+                orders.append(climb_completion_order(
                     self.verifier_, points, offsets, self.order_, self.close_idx_, max_occluded=self.max_occluded,
                     max_nodes=max_nodes,
-                )
-                for (points, offsets, _), max_nodes in ((sparse, _CLIMB_MAX_SPARSE_NODES), (dense, _CLIMB_MAX_NODES))
-            )
+                ))
+                progress(f"search order of {kind} frames climbed", tic)
+        self.sparse_order_, self.dense_order_ = orders
 
     def _mine(self, problem, mining):
         """Hard-negative mining: add the wrong labelings the search accepts, select again."""
