@@ -179,11 +179,11 @@ def load_gait(
         The marker model to read (the 15 lower-body markers by default).
     trial_types : sequence of str or None, default=None
         Trial folders to load: ``'Static'``, ``'Straight'``, ``'Turn'``;
-        ``None`` loads all, the static standing trials with the walks: a
-        labeler fitted on walks alone labels few knees and feet of a static
-        trial (a pose it never saw), and every session starts with one.
-        ``('Straight', 'Turn')`` loads the walks only (what the benchmarks
-        fit on).
+        ``None`` loads all, the static standing trials with the walks: every
+        session starts with a static trial, a pose that walks do not hold
+        (the user guide's page on real captures says what training on them
+        changes). ``('Straight', 'Turn')`` loads the walks only (what the
+        benchmarks fit on).
     subjects : sequence of str, optional
         Subject folders to load (e.g. ``['HC002D', 'HC030A']``); default all.
     exclude_trials : sequence of str, default=()
