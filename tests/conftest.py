@@ -106,3 +106,60 @@ def fitted_labeler_small(real_labeler_file):
     import joblib
 
     return joblib.load(real_labeler_file)
+
+
+@pytest.fixture(scope="session")
+def synthetic_people():
+    """Five synthetic people, 150 frames each (``random_state=3``): what ``synthetic_labeler`` is fitted on."""
+    from sklearn_mocap.datasets import make_synthetic_gait
+
+    return make_synthetic_gait(n_people=5, n_frames_per_person=150, random_state=3)
+
+
+def light_labeler(**params):
+    """A ``MarkerLabeler`` with small search and mining budgets: seconds to fit, the completion pass labels."""
+    from sklearn_mocap import MarkerLabeler
+    from sklearn_mocap.ensemble import GreedyBottomUp
+    from sklearn_mocap.solver import PartialSolver
+
+    defaults = dict(
+        target_hit_rate=0.9,
+        strategy=GreedyBottomUp(max_candidates=6),
+        max_solver_size=4,
+        completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=150, n_mining_rounds=1),
+        random_state=0,
+    )
+    return MarkerLabeler(**{**defaults, **params})
+
+
+@pytest.fixture(scope="session")
+def synthetic_labeler(synthetic_people):
+    """``light_labeler()`` fitted on every ``synthetic_people`` person but the last, once per session.
+
+    Shared by every test that only reads a small fitted synthetic labeler
+    (test_bounds, test_sanity, test_hostile): do not change it; a test that
+    sets a parameter does so on a copy (``copy.copy(labeler).set_params(...)``)
+    or sets it back.
+    """
+    import numpy as np
+
+    people = synthetic_people
+    train = np.flatnonzero(np.asarray(people.groups) != people.subjects[-1])
+    return light_labeler(n_jobs=1).fit([people.frames[i] for i in train], [people.labels[i] for i in train],
+                                       groups=np.asarray(people.groups)[train])
+
+
+# --- Two processes (pytest-xdist, ``-n 2 --dist loadgroup`` in pyproject.toml) ---------------
+#
+# A session fixture is fitted once per worker process. So that each shared fit is made once,
+# every test that uses one runs in that fit's group, on one worker; every other test runs in
+# its file's group, so that a module's fixtures are also made once.
+
+#: The session fixtures worth a group of their own, the dearest first.
+_SHARED_FITS = ("real_labeler_file", "synthetic_labeler")
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        shared = next((name for name in _SHARED_FITS if name in getattr(item, "fixturenames", ())), None)
+        item.add_marker(pytest.mark.xdist_group(shared or item.path.name))

@@ -9,27 +9,18 @@ from sklearn.utils._param_validation import InvalidParameterError
 
 from sklearn_mocap import MarkerLabeler
 from sklearn_mocap._bounds import body_radius, densest_centre, prune_frames, restore_labels
-from sklearn_mocap.datasets import make_synthetic_gait
-from sklearn_mocap.ensemble import GreedyBottomUp
 from sklearn_mocap.simulation import simulate_frames
-from sklearn_mocap.solver import PartialSolver
 
 
 @pytest.fixture(scope="module")
-def people():
-    return make_synthetic_gait(n_people=5, n_frames_per_person=150, random_state=3)
+def people(synthetic_people):
+    return synthetic_people
 
 
 @pytest.fixture(scope="module")
-def fitted(people):
-    train = np.flatnonzero(np.asarray(people.groups) != people.subjects[-1])
-    labeler = MarkerLabeler(
-        target_hit_rate=0.9, strategy=GreedyBottomUp(max_candidates=6), max_solver_size=4,
-        completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=150, n_mining_rounds=1),
-        random_state=0,
-    )
-    return labeler.fit([people.frames[i] for i in train], [people.labels[i] for i in train],
-                       groups=np.asarray(people.groups)[train])
+def fitted(synthetic_labeler):
+    """conftest's session labeler, fitted on every synthetic person but the last (test_sanity reads it too)."""
+    return synthetic_labeler
 
 
 @pytest.fixture(scope="module")

@@ -27,8 +27,9 @@ def test_demo_fits_labels_and_prints_the_table_with_the_kernels_its_warmup_compi
                feature_moments)
     warmed = {k.__name__: set(k.signatures) for k in kernels}
     assert all(warmed.values()), warmed  # the warm-up reaches every one, the forward fallback too
-    code = main(["demo", "--people", "4", "--held-out", "1", "--frames", "80", "--max-solver-size", "4",
-                 "--max-candidates", "8", "--target-hit-rate", "0.9"])
+    # The smallest demo that runs every step: two people to fit (one of them measures hit rates), one to label.
+    code = main(["demo", "--people", "3", "--held-out", "1", "--frames", "60", "--max-solver-size", "2",
+                 "--max-candidates", "2", "--target-hit-rate", "0.9"])
     out = capsys.readouterr().out
     assert code == 0
     assert "FA %" in out and "FO %" in out and "recall %" in out

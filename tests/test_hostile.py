@@ -24,20 +24,20 @@ from sklearn_mocap.io import load_model, read_c3d, read_table, read_trc, save_mo
 from sklearn_mocap.simulation import simulate_frames
 from sklearn_mocap.utils import ModelVersionWarning
 
-from test_labeler import _light
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = [f"M{i}" for i in range(6)]
 
 
 @pytest.fixture(scope="module")
-def people():
-    return make_synthetic_gait(n_people=3, n_frames_per_person=150, random_state=3)
+def people(synthetic_people):
+    return synthetic_people
 
 
 @pytest.fixture(scope="module")
-def fitted(people):
-    return _light().fit(people.frames, people.labels, groups=np.asarray(people.groups))
+def fitted(synthetic_labeler):
+    """conftest's session labeler (test_bounds and test_sanity read it too): these tests save and load it."""
+    return synthetic_labeler
 
 
 @pytest.fixture(scope="module")

@@ -13,6 +13,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import GridSearchCV, GroupKFold, cross_val_score, cross_validate
 from sklearn.pipeline import make_pipeline
 
+import sklearn_mocap.labeler as labeler_module
 from sklearn_mocap import MarkerLabeler
 from sklearn_mocap.datasets import make_synthetic_gait
 from sklearn_mocap.ensemble import GreedyBottomUp
@@ -20,6 +21,8 @@ from sklearn_mocap.labeler import _complete
 from sklearn_mocap.metrics import false_assignment_rate, get_scorer, present_recall
 from sklearn_mocap.simulation import simulate_frames
 from sklearn_mocap.solver import PartialSolver
+
+from conftest import light_labeler
 
 
 def _quick(**params):
@@ -36,13 +39,11 @@ def _quick(**params):
 
 
 def _light(**params):
-    """Smaller still, for tests of composition that fit many times (the completion pass does the labeling)."""
-    defaults = dict(
-        strategy=GreedyBottomUp(max_candidates=6),
-        max_solver_size=4,
-        completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=150, n_mining_rounds=1),
-    )
-    return _quick(**{**defaults, **params})
+    """Smaller still, for tests of composition that fit many times (the completion pass does the labeling).
+
+    conftest's ``light_labeler``: the budgets of the session's ``synthetic_labeler``.
+    """
+    return light_labeler(**params)
 
 
 @pytest.fixture(scope="module")
@@ -70,9 +71,15 @@ def held_out(people, split):
     return simulate_frames(people.marker_arrays[test], n_occlusions=3, n_ghosts=1, ghost_mode="volume", random_state=2)
 
 
-def test_every_point_comes_back_once_and_transform_names_the_columns(fitted, held_out):
+@pytest.fixture(scope="module")
+def predicted(fitted, held_out):
+    """``fitted.predict`` of the held-out frames, labeled once for the tests that compare with it."""
+    return fitted.predict(held_out[0])
+
+
+def test_every_point_comes_back_once_and_transform_names_the_columns(fitted, held_out, predicted):
     frames, _ = held_out
-    labels = fitted.predict(frames)
+    labels = predicted
     assert [len(lab) for lab in labels] == [len(f) for f in frames]
     for lab in labels:
         used = lab[lab >= 0]
@@ -106,9 +113,9 @@ def test_empty_and_tiny_frames_are_labeled_not_errors(fitted):
     assert fitted.predict([]) == []
 
 
-def test_completion_labels_more_without_more_false_assignments(fitted, held_out):
+def test_completion_labels_more_without_more_false_assignments(fitted, held_out, predicted):
     frames, truth = held_out
-    with_completion = fitted.predict(frames)
+    with_completion = predicted
     # complete=False on the fitted labeler: the ensemble alone, the paper's method.
     ensemble_only = pickle.loads(pickle.dumps(fitted)).set_params(complete=False).predict(frames)
     assert present_recall(truth, with_completion) > present_recall(truth, ensemble_only) + 0.1
@@ -163,11 +170,11 @@ def test_a_labeler_saved_before_completion_mode_loads_with_the_fixed_labels(fitt
         np.testing.assert_array_equal(got, want)
 
 
-def test_confidence_comes_from_the_evidence(fitted, held_out):
+def test_confidence_comes_from_the_evidence(fitted, held_out, predicted):
     frames, _ = held_out
     labels, confidence, n_solvers = fitted.predict_confidence(frames)
     flat_lab, flat_conf, flat_n = (np.concatenate(a) for a in (labels, confidence, n_solvers))
-    np.testing.assert_array_equal(flat_lab, np.concatenate(fitted.predict(frames)))
+    np.testing.assert_array_equal(flat_lab, np.concatenate(predicted))
     assert np.isnan(flat_conf[flat_lab < 0]).all()
     labeled = flat_lab >= 0
     assert ((flat_conf[labeled] >= 0) & (flat_conf[labeled] <= 1)).all()
@@ -184,9 +191,9 @@ def test_bad_input_is_named(fitted, people):
         _quick().fit(people.frames[:3], [np.array(["NOPE"] * len(f)) for f in people.frames[:3]])
 
 
-def test_clone_pickle_and_joblib_give_identical_predictions(fitted, held_out, tmp_path):
+def test_clone_pickle_and_joblib_give_identical_predictions(fitted, held_out, predicted, tmp_path):
     frames, _ = held_out
-    want = fitted.predict(frames)
+    want = predicted
     params = fitted.get_params()
     assert clone(fitted).get_params()["target_hit_rate"] == params["target_hit_rate"]
     assert clone(fitted).set_params(target_hit_rate=0.5).target_hit_rate == 0.5
@@ -207,12 +214,14 @@ def light_third(people, split):
     return frames, labels, groups[train[::3]], _light(n_jobs=1).fit(frames, labels, groups=groups[train[::3]])
 
 
-def test_n_jobs_does_not_change_the_result(light_third, held_out):
+def test_n_jobs_does_not_change_the_result(light_third, held_out, monkeypatch):
     frames, _ = held_out
     fit_frames, fit_labels, fit_groups, one = light_third
     two = _light(n_jobs=2).fit(fit_frames, fit_labels, groups=fit_groups)
-    many = frames * 2  # several chunks, so predict goes through Parallel
-    for a, b in zip(one.predict(many), two.predict(many)):
+    monkeypatch.setattr(labeler_module, "_CHUNK_FRAMES", 128)  # several chunks, so predict goes through Parallel
+    frames = frames[::2]
+    assert len(frames) > 2 * labeler_module._CHUNK_FRAMES
+    for a, b in zip(one.predict(frames), two.predict(frames), strict=True):
         np.testing.assert_array_equal(a, b)
     # With two workers the completion solver and its twin fit side by side, one thread each;
     # the confidence measured on the twin is the same, and labeling uses the labeler's n_jobs.
@@ -251,16 +260,16 @@ def test_pipelines_from_clouds(fitted, people, split):
     assert clf.score(frames[::3], person) > 0.5
 
 
-def test_labeling_spreads_over_a_dask_cluster(fitted, held_out):
+def test_labeling_spreads_over_a_dask_cluster(fitted, held_out, predicted, monkeypatch):
     distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed")
     frames, _ = held_out
-    many = frames * 2  # several chunks of frames, one task each
-    want = fitted.predict(many)
+    monkeypatch.setattr(labeler_module, "_CHUNK_FRAMES", 128)  # several chunks of frames, one task each
+    assert len(frames) > 2 * labeler_module._CHUNK_FRAMES
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
         with distributed.Client(cluster):
             with joblib.parallel_backend("dask"):
-                labels = pickle.loads(pickle.dumps(fitted)).set_params(n_jobs=2).predict(many)
-    for a, b in zip(want, labels):
+                labels = pickle.loads(pickle.dumps(fitted)).set_params(n_jobs=2).predict(frames)
+    for a, b in zip(predicted, labels, strict=True):  # the same as one chunk, labeled here
         np.testing.assert_array_equal(a, b)
 
 

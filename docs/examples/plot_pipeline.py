@@ -34,6 +34,7 @@ from sklearn_mocap import MarkerLabeler
 from sklearn_mocap.datasets import make_synthetic_gait
 from sklearn_mocap.ensemble import GreedyBottomUp
 from sklearn_mocap.simulation import simulate_frames
+from sklearn_mocap.solver import PartialSolver
 
 data = make_synthetic_gait(n_people=12, n_frames_per_person=100, random_state=1)
 groups = data.groups
@@ -44,6 +45,9 @@ labeler = MarkerLabeler(
     target_hit_rate=0.9,
     strategy=GreedyBottomUp(max_candidates=8),
     max_solver_size=4,
+    # The completion pass over all 15 markers, with one round of hard-negative mining and no
+    # augmentation or extra stages (the default has them), so that the example runs quickly.
+    completion_solver=PartialSolver(max_occluded=15, n_mining_rounds=1),
     random_state=0,
 )
 labeler.fit([data.frames[i] for i in rows], [data.labels[i] for i in rows], groups=groups[rows])
