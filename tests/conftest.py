@@ -148,18 +148,3 @@ def synthetic_labeler(synthetic_people):
     return light_labeler(n_jobs=1).fit([people.frames[i] for i in train], [people.labels[i] for i in train],
                                        groups=np.asarray(people.groups)[train])
 
-
-# --- Two processes (pytest-xdist, ``-n 2 --dist loadgroup`` in pyproject.toml) ---------------
-#
-# A session fixture is fitted once per worker process. So that each shared fit is made once,
-# every test that uses one runs in that fit's group, on one worker; every other test runs in
-# its file's group, so that a module's fixtures are also made once.
-
-#: The session fixtures worth a group of their own, the dearest first.
-_SHARED_FITS = ("real_labeler_file", "synthetic_labeler")
-
-
-def pytest_collection_modifyitems(config, items):
-    for item in items:
-        shared = next((name for name in _SHARED_FITS if name in getattr(item, "fixturenames", ())), None)
-        item.add_marker(pytest.mark.xdist_group(shared or item.path.name))
