@@ -19,7 +19,7 @@ def people(synthetic_people):
 
 @pytest.fixture(scope="module")
 def fitted(synthetic_labeler):
-    """conftest's session labeler, fitted on every synthetic person but the last (test_sanity reads it too)."""
+    """conftest's session labeler, fitted on all synthetic people but the last (test_sanity, test_hostile import it)."""
     return synthetic_labeler
 
 

@@ -24,20 +24,12 @@ from sklearn_mocap.io import load_model, read_c3d, read_table, read_trc, save_mo
 from sklearn_mocap.simulation import simulate_frames
 from sklearn_mocap.utils import ModelVersionWarning
 
+# The synthetic people and conftest's session labeler fitted on all but the last (test_bounds' names for them).
+from test_bounds import fitted, people  # noqa: E402, F401
+
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = [f"M{i}" for i in range(6)]
-
-
-@pytest.fixture(scope="module")
-def people(synthetic_people):
-    return synthetic_people
-
-
-@pytest.fixture(scope="module")
-def fitted(synthetic_labeler):
-    """conftest's session labeler (test_bounds and test_sanity read it too): these tests save and load it."""
-    return synthetic_labeler
 
 
 @pytest.fixture(scope="module")

@@ -26,16 +26,13 @@ from conftest import light_labeler
 
 
 def _quick(**params):
-    """A labeler with small search and mining budgets (seconds, not minutes)."""
-    defaults = dict(
-        target_hit_rate=0.9,
+    """A labeler with small search and mining budgets (seconds, not minutes); ``_light``'s larger."""
+    larger = dict(
         strategy=GreedyBottomUp(max_candidates=12),
         max_solver_size=5,
         completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=300, n_mining_rounds=2),
-        random_state=0,
     )
-    defaults.update(params)
-    return MarkerLabeler(**defaults)
+    return light_labeler(**{**larger, **params})
 
 
 def _light(**params):
