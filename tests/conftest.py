@@ -147,4 +147,3 @@ def synthetic_labeler(synthetic_people):
     train = np.flatnonzero(np.asarray(people.groups) != people.subjects[-1])
     return light_labeler(n_jobs=1).fit([people.frames[i] for i in train], [people.labels[i] for i in train],
                                        groups=np.asarray(people.groups)[train])
-

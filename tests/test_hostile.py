@@ -27,7 +27,6 @@ from sklearn_mocap.utils import ModelVersionWarning
 # The synthetic people and conftest's session labeler fitted on all but the last (test_bounds' names for them).
 from test_bounds import fitted, people  # noqa: E402, F401
 
-
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = [f"M{i}" for i in range(6)]
 

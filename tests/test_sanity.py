@@ -17,7 +17,6 @@ from sklearn_mocap.simulation import simulate_frames
 # The synthetic people and conftest's session labeler fitted on all but the last (test_bounds' names for them).
 from test_bounds import fitted, people  # noqa: E402, F401
 
-
 TRAIN = ["HC030A", "HC033A", "HC038A", "HC044A"]
 TEST = ["HC039A", "HC050A", "HC055A"]
 GEA = Path(os.environ.get("SKLEARN_MOCAP_GAIT_GEA", Path(__file__).resolve().parents[2] / "shared/data/gait-gea"))
