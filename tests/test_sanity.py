@@ -14,7 +14,7 @@ from sklearn_mocap.io import read_c3d
 from sklearn_mocap.sanity import CaptureReport, check_capture, learn_profile
 from sklearn_mocap.simulation import simulate_frames
 
-# The synthetic people and the small labeler fitted on all but the last (module-scoped, as in test_bounds).
+# The synthetic people and conftest's session labeler fitted on all but the last (test_bounds' names for them).
 from test_bounds import fitted, people  # noqa: E402, F401
 
 TRAIN = ["HC030A", "HC033A", "HC038A", "HC044A"]
