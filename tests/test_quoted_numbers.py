@@ -188,10 +188,7 @@ def _misquotes(text):
 
 # The one page left out, and why: it is being rewritten on another branch
 # (issue 34, item 2); drop it from here when that branch is merged.
-_PENDING = {
-    "target_hit_rate.rst": "rewritten on the hitrate branch (issue 34 item 2): its paragraph "
-    "'At the paper's setting' quotes paper.md's numbers without naming the file",
-}
+_PENDING = {}
 
 
 @pytest.mark.parametrize("page", PROSE_PAGES, ids=lambda p: str(p.relative_to(ROOT)))
