@@ -35,7 +35,7 @@ markers and ghost rejection (:mod:`sklearn_mocap.metrics`), pooled, per
 person and (ours) per marker; the wrong labels of ours on raw clouds by the
 true name of the point they went to; frames/s of ``predict`` on the whole
 condition on one core (numba, BLAS and joblib on one thread, after a warm-up
-call), and for ours the time of every frame labeled alone (median, 99th
+call; CPU time of the process), and for ours the CPU time of every frame labeled alone (median, 99th
 percentile, maximum; ``--no-frame-times`` skips this second pass). The peers
 of ``peers.py`` (``--peers``) are fitted on the same training frames (model
 markers only) and label the same frames.
@@ -172,20 +172,24 @@ def fit_methods(train, peers, n_jobs, step):
 
 
 def label(model, condition, frame_times: bool):
-    """``(labels, seconds of the whole batch, seconds of every frame alone or None)`` on one core."""
+    """``(labels, CPU seconds of the whole batch, CPU seconds of every frame alone or None)`` on one core.
+
+    CPU time of the process (every library on one thread), not wall time: on a shared machine
+    another job's load does not count into a frame's time.
+    """
     frames = condition["frames"]
     with threadpool_limits(1), numba_threads(1):
         model.predict(frames[:WARM_UP_FRAMES])
-        tic = time.perf_counter()
+        tic = time.process_time()
         labels = model.predict(frames)
-        seconds = time.perf_counter() - tic
+        seconds = time.process_time() - tic
         times = None
         if frame_times:
             times = np.empty(len(frames))
             for k, frame in enumerate(frames):
-                tic = time.perf_counter()
+                tic = time.process_time()
                 model.predict([frame])
-                times[k] = time.perf_counter() - tic
+                times[k] = time.process_time() - tic
     return labels, seconds, times
 
 
@@ -348,7 +352,8 @@ def _write_report(args, labs, scores, frames, wrong, run, stem):
         "- Rates as in `peers.md`: FA = wrong labels / labels given; FO = markers declared occluded while present / "
         "occlusion declarations (100 % where none is missing); recall = present markers labeled right / present "
         "markers; ghost rejection = points that are no model marker left unlabeled / such points.",
-        f"- Speed: `predict` on a whole condition, one core (numba, BLAS, joblib), after a warm-up call on "
+        f"- Speed: `predict` on a whole condition, one core (numba, BLAS, joblib), in CPU time of the process (not wall "
+        f"time: another job's load does not count), after a warm-up call on "
         f"{WARM_UP_FRAMES} frames. Ours also labels every frame alone (`predict([frame])`): median, 99th percentile "
         "and slowest frame, and `frames/s alone` = frames / sum of those times.",
         "",
