@@ -130,6 +130,9 @@ def main(argv=None):
     parser.add_argument("--walk-frames", type=int, default=300,
                         help="walking frames sampled per fold for the walks condition (default 300)")
     parser.add_argument("--n-jobs", type=int, default=1, help="jobs of a fit (default 1; results do not depend on it)")
+    parser.add_argument("--max-solutions", type=int, default=None,
+                        help="best labelings the completion pass keeps per frame when labeling (default: the "
+                             "labeler's own); set after the fit, which it does not change")
     parser.add_argument("--quick", action="store_true", help="2 folds, every 16th frame, 100 walking frames")
     parser.add_argument("--output", default=str(RESULTS / "static"), help="results path without extension")
     args = parser.parse_args(argv)
@@ -156,6 +159,9 @@ def main(argv=None):
                          "fit s": labeler.fit_seconds_, "fit n_jobs": getattr(labeler, "fit_n_jobs_", None)})
             print(f"  {model_name}: {len(rows)} training frames, fit {labeler.fit_seconds_:.0f} s", flush=True)
             labeler.set_params(n_jobs=1)
+            if args.max_solutions is not None:
+                # Read by the search at predict time only: the fitted labeler is otherwise the same.
+                labeler.completion_.set_params(max_solutions=args.max_solutions)
             for condition, test_types in CONDITIONS.items():
                 n = None if condition == "static" else args.walk_frames
                 rows_test = test_rows(data, test_people, test_types, n, seed=fold)
@@ -204,6 +210,9 @@ def write_report(args, argv, started, load_before, seconds, rows, person_rows, f
         "- `flagged markers`: the markers `sanity.marker_label_rates` flags on some held-out person's trials of the "
         "condition; `people warned`: held-out people for whom it raised `LabelRateWarning`.",
         "- `label CPU s`: `predict` on one core, process time.",
+        *([f"- Labeled with the completion pass keeping {args.max_solutions} best labelings per frame "
+           "(`completion_.max_solutions`, set after the fit; its tie breaks decide only frames whose best "
+           "labelings are all kept)."] if args.max_solutions is not None else []),
         "",
         "## Pooled over folds",
         "",
