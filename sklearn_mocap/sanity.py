@@ -130,6 +130,9 @@ class CaptureReport:
         What does not look like the training frames, one sentence each.
     marker_rates : ndarray of shape (n_markers,) or None
         Per marker, the share of those frames in which it is labeled.
+    marker_frames : int
+        How many frames ``marker_rates`` counts: those with as many points as
+        the model has markers (0 when it was not measured).
     low_markers : tuple of int
         The markers labeled in less than ``MARKER_RATE_FACTOR`` of the share
         of training frames that held them (see :func:`marker_label_rates`);
@@ -144,6 +147,7 @@ class CaptureReport:
     problems: tuple = ()
     marker_rates: np.ndarray | None = field(default=None, repr=False)
     low_markers: tuple = ()
+    marker_frames: int = 0
 
     @property
     def ok(self) -> bool:
@@ -268,10 +272,10 @@ def check_capture(profile, frames, marker_arrays=None):
     if np.isfinite(ratio) and np.isfinite(low) and not low <= ratio <= high:
         problems.append(f"units: the frames are {ratio:.3g} times the size of the training frames{_units_hint(ratio)}")
     size = rate = marker_rates = None
-    low_markers = ()
+    low_markers, marker_frames = (), 0
     if marker_arrays is not None:
         arrays = np.asarray(marker_arrays, dtype=float)
-        marker_rates = _marker_rates(frames, arrays)
+        marker_rates, marker_frames = _marker_rates(frames, arrays)
         if marker_rates is not None:
             rate = float(marker_rates.mean())
             if rate < MIN_LABEL_RATE:
@@ -290,16 +294,18 @@ def check_capture(profile, frames, marker_arrays=None):
                     f"body size: the labeled bodies are {size:.2f} times the training's median, outside the "
                     f"training people's {smallest:.2f}-{largest:.2f} by more than a factor {SIZE_FACTOR}"
                 )
-    return CaptureReport(len(spread), median_spread, ratio, size, rate, tuple(problems), marker_rates, low_markers)
+    return CaptureReport(
+        len(spread), median_spread, ratio, size, rate, tuple(problems), marker_rates, low_markers, marker_frames
+    )
 
 
 def _marker_rates(frames, arrays):
     """Per marker, the share of the frames with as many points as markers in which it is labeled (``None``:
-    fewer than ``MIN_FRAMES`` such frames)."""
+    fewer than ``MIN_FRAMES`` such frames), and how many such frames there are."""
     full = np.array([len(f) >= arrays.shape[1] for f in frames], dtype=bool)
     if full.sum() < MIN_FRAMES:
-        return None
-    return (~np.isnan(arrays[full]).any(axis=2)).mean(axis=0)
+        return None, int(full.sum())
+    return (~np.isnan(arrays[full]).any(axis=2)).mean(axis=0), int(full.sum())
 
 
 def _low_markers(profile, marker_rates):
@@ -317,7 +323,7 @@ def _label_rate_message(report, names, presence=None):
                       for k, m in enumerate(low))
     trained = "" if presence is None else (
         "; the training frames held them in " + ", ".join(f"{100 * presence[m]:.0f} %" for m in low))
-    return (f"{rates} of frames (of the {report.n_frames} frames with points enough for all markers{trained}): "
+    return (f"{rates} of frames (of the {report.marker_frames} frames with points enough for all markers{trained}): "
             "was this pose in the training trials (a static trial: train on static trials too), or are these "
             "markers missing from the capture?")
 
@@ -383,10 +389,9 @@ def marker_label_rates(labeler, X, labels=None, *, warn=True):
     if profile is None:
         # A model saved before the capture checks: the label rates alone, against the batch's best marker.
         arrays, _ = frames_to_markers(frames, labels, len(names))
-        rates = _marker_rates(frames, arrays)
+        rates, n_full = _marker_rates(frames, arrays)
         low = () if rates is None or rates.mean() < MIN_LABEL_RATE else _low_markers(None, rates)
-        report = CaptureReport(int(sum(len(f) >= len(names) for f in frames)), None, None, None,
-                               marker_rates=rates, low_markers=low)
+        report = CaptureReport(n_full, None, None, None, marker_rates=rates, low_markers=low, marker_frames=n_full)
     else:
         report = labeler.check_capture(frames, labels)
     counts = np.zeros(len(names), dtype=np.int64)

@@ -189,3 +189,22 @@ def test_n_jobs_defaults_to_the_machines_cores():
         assert parser.parse_args([*argv, "--n-jobs", "1"]).n_jobs == 1
     train = parser._subparsers._group_actions[0].choices["train"]
     assert "the machine's cores" in train.format_help()
+
+
+def test_the_label_rate_warning_counts_the_frames_its_rates_are_over():
+    """The warning's "of the N frames with points enough for all markers" counts those frames, not all checked ones."""
+    from sklearn_mocap.datasets import make_synthetic_gait
+    from sklearn_mocap.frames import frames_to_markers
+    from sklearn_mocap.sanity import _label_rate_message, check_capture, learn_profile
+
+    data = make_synthetic_gait(n_people=3, n_frames_per_person=20, random_state=0)
+    arrays, _ = frames_to_markers(data.frames, data.labels, 15)
+    profile = learn_profile(data.frames, arrays, 2, groups=data.groups)
+    frames = [np.asarray(f) for f in data.frames[:20]] + [np.asarray(f)[:5] for f in data.frames[20:30]]
+    labeled = arrays[:30].copy()
+    labeled[:, 0] = np.nan  # LASI never labeled
+    labeled[20:, 5:] = np.nan  # the short frames hold five markers
+    report = check_capture(profile, frames, labeled)
+    assert report.low_markers == (0,)
+    assert report.marker_frames == 20 and report.n_frames == 30
+    assert "of the 20 frames with points enough for all markers" in _label_rate_message(report, data.marker_names)
