@@ -48,8 +48,11 @@ DEFAULT_CACHE_DIR = Path(os.environ.get("SKLEARN_MOCAP_FIT_CACHE", "/tmp/sklearn
 #: the completion solver's node budget 50,000, which its twin's
 #: ``completion_hit_rates_`` are measured with; 16: the completion solver a
 #: ``CompletionSolver`` around a ``PartialSolver``, same fit and labels;
-#: labelers cached under 15 would load converted, refitted for clean objects).
-_FORMAT_VERSION = 16
+#: labelers cached under 15 would load converted, refitted for clean objects;
+#: 17: its tie breaks decide marker by marker, with 512 best labelings kept
+#: and tie_break_margin 2.0, which its twin's ``completion_hit_rates_`` are
+#: measured with).
+_FORMAT_VERSION = 17
 
 
 def training_clutter(data, index):

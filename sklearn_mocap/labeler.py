@@ -65,11 +65,13 @@ def _budgeted_strategy(name):
 # numbers and the benchmark that reproduces them: docs/user_guide/design_decisions.rst.
 
 #: Best labelings it keeps per frame (``CompletionSolver.max_solutions``): its tie breaks
-#: decide only frames whose best labelings are all stored.
-_COMPLETION_SOLUTIONS = 64
+#: decide only frames whose best labelings are all stored, and a static trial's cloud,
+#: dense with other markers, holds hundreds of them.
+_COMPLETION_SOLUTIONS = 512
 #: Its tie break between labelings of the same markers (``CompletionSolver.tie_break_margin``):
-#: a marker of another set next to a model marker is decided by fit, not left unlabeled.
-_COMPLETION_TIE_BREAK = 1.0
+#: a marker of another set next to a model marker is decided by fit, not left unlabeled,
+#: where the best fit wins that marker clearly.
+_COMPLETION_TIE_BREAK = 2.0
 #: The sizes of people it also learns from (``PartialSolver.scale_augmentation``):
 #: nine training people do not span the sizes of the next ones.
 _COMPLETION_SCALES = (0.95, 1.05)

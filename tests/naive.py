@@ -257,10 +257,27 @@ def _squared_deviations(cloud, labeling, kinds, tuples, axis, centre, scale, usa
     return np.square(z[usable & np.isfinite(z)])
 
 
+def _decide_by_marker_naive(labels, solutions, scores, beats):
+    """Each marker the lowest-scoring labeling places takes its point where ``beats(rival, lowest)`` for every rival.
+
+    A rival of a marker is a labeling that gives it another point or none.
+    Returns the labels and whether any was added.
+    """
+    scores = np.asarray(scores, dtype=float)
+    chosen = int(np.argmin(scores))  # the first of equal lowest scores, as the kernel
+    out = labels.copy()
+    for m in range(solutions.shape[1]):
+        point = solutions[chosen, m]
+        rivals = scores[solutions[:, m] != point]
+        if point >= 0 and out[m] != point and all(beats(r, scores[chosen]) for r in rivals):
+            out[m] = point
+    return out, bool(np.any(out != labels))
+
+
 def tie_break_frame_naive(cloud, labels, solutions, kinds, tuples, lower, upper, axis, margin):
     """Twin of ``tie_break_batch`` for one finished frame whose ``solutions`` are all its best labelings.
 
-    Returns the frame's labels and whether a labeling was chosen.
+    Returns the frame's labels and whether a tie was broken.
     """
     solutions = np.asarray(solutions)
     if len(solutions) < 2 or not (np.all((solutions >= 0) == (solutions[0] >= 0))):
@@ -269,16 +286,13 @@ def tie_break_frame_naive(cloud, labels, solutions, kinds, tuples, lower, upper,
     usable = (half > 0) & np.isfinite(half)
     scores = [np.sum(_squared_deviations(cloud, labeling, kinds, tuples, axis, centre, half, usable))
               for labeling in solutions]
-    order = np.argsort(scores, kind="stable")
-    if scores[order[1]] - scores[order[0]] > margin:
-        return solutions[order[0]].copy(), True
-    return labels.copy(), False
+    return _decide_by_marker_naive(labels, solutions, scores, lambda rival, lowest: rival - lowest > margin)
 
 
 def occlusion_tie_break_frame_naive(cloud, candidates, fixed, labels, solutions, kinds, tuples, mean, std, axis, margin):
     """Twin of ``occlusion_tie_break_batch`` for one finished frame whose ``solutions`` are all its best labelings.
 
-    Returns the frame's labels and whether a labeling was chosen.
+    Returns the frame's labels and whether a tie was broken.
     """
     solutions = np.asarray(solutions)
     if len(solutions) < 2 or np.all((solutions >= 0) == (solutions[0] >= 0)):
@@ -290,7 +304,4 @@ def occlusion_tie_break_frame_naive(cloud, candidates, fixed, labels, solutions,
     for labeling in solutions:
         squares = _squared_deviations(cloud, labeling, kinds, tuples, axis, mean, std, usable)
         scores.append(np.mean(squares) if squares.size else 0.0)
-    order = np.argsort(scores, kind="stable")
-    if scores[order[1]] > (1 + margin) * scores[order[0]]:
-        return solutions[order[0]].copy(), True
-    return labels.copy(), False
+    return _decide_by_marker_naive(labels, solutions, scores, lambda rival, lowest: rival > (1 + margin) * lowest)

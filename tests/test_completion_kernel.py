@@ -281,6 +281,20 @@ def test_tie_break_takes_the_point_that_fits_best():
     assert not broken[0] and chosen[0].tolist() == [-1, 1, 2, 3, 4]
 
 
+def test_a_close_tie_leaves_only_its_own_marker_open():
+    """Two ties in one frame: the clear one is decided, the close one stays open (not the whole frame)."""
+    rng = np.random.RandomState(6)
+    template = rng.normal(scale=100.0, size=(5, 3))
+    kinds, tuples, lo, hi, order, check = _all_features_around(rng, template, 4.0, n_copies=200)
+    # A point 3 mm from marker 0 (its tie clear) and one 0.01 mm from marker 1 (its tie close).
+    cloud = np.vstack([template, template[0] + [3.0, 0, 0], template[1] + [1e-5, 0, 0]])
+    result = _run([cloud], -np.ones((1, 5)), kinds, tuples, lo, hi, order, check, 3, 2, max_solutions=8)
+    labels, best, n_best = result[:3]
+    assert best[0] == 5 and n_best[0] == 4 and labels[0].tolist() == [-1, -1, 2, 3, 4]
+    chosen, broken = _tie_break([cloud], result, kinds, tuples, lo, hi, 0.5)
+    assert broken[0] and chosen[0].tolist() == [0, -1, 2, 3, 4]
+
+
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 10_000), n_decoys=st.integers(0, 3), n_missing=st.integers(0, 2),
        margin=st.sampled_from([0.0, 0.5, 3.0]), max_solutions=st.sampled_from([2, 6, 32]))

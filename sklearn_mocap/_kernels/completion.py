@@ -735,45 +735,59 @@ def _same_markers(solutions, i, k):
 
 
 @njit(cache=True, _nrt=False)
-def _decide(out, broken, i, cloud, solutions, k, kinds, tuples, centre, scale, axis, margin, relative):
-    """Score frame ``i``'s ``k`` best labelings by :func:`_deviation`; where the lowest wins by ``margin``, take it.
+def _decide(out, broken, i, cloud, solutions, k, kinds, tuples, centre, scale, axis, margin, relative, scores, rival):
+    """Score frame ``i``'s ``k`` best labelings by :func:`_deviation`; each marker the lowest wins by ``margin`` takes its point.
 
-    ``relative=False``: the score is the sum, and the lowest must be below
-    the runner-up by more than ``margin``. ``relative=True``: the mean over
+    ``relative=False``: the score is the sum, and a labeling wins a marker
+    when every labeling that gives the marker another point (or none)
+    scores more than ``margin`` above it. ``relative=True``: the mean over
     the checks (labelings of different markers check different features),
-    and the runner-up must exceed ``(1 + margin)`` times the lowest.
+    and those must score more than ``(1 + margin)`` times as much. So one
+    close tie leaves only its own markers open, not the frame. ``scores``
+    (``k`` values) and ``rival`` (one per marker) are scratch rows.
     """
     lowest = np.inf
-    runner_up = np.inf
     chosen = -1
     for s in range(k):
         total, n_checks = _deviation(cloud, solutions[i, s], kinds, tuples, centre, scale, axis)
         score = total
         if relative:
             score = total / n_checks if n_checks > 0 else 0.0
+        scores[s] = score
         if score < lowest:
-            runner_up = lowest
             lowest = score
             chosen = s
-        elif score < runner_up:
-            runner_up = score
-    wins = runner_up > (1.0 + margin) * lowest if relative else runner_up - lowest > margin
-    if wins:
-        for m in range(out.shape[1]):
-            out[i, m] = solutions[i, chosen, m]
-        broken[i] = True
+    n_markers = out.shape[1]
+    for m in range(n_markers):
+        rival[m] = np.inf
+    for s in range(k):
+        if s == chosen:
+            continue
+        for m in range(n_markers):
+            if solutions[i, s, m] != solutions[i, chosen, m] and scores[s] < rival[m]:
+                rival[m] = scores[s]
+    for m in range(n_markers):
+        point = solutions[i, chosen, m]
+        if point < 0 or out[i, m] == point:
+            continue
+        wins = rival[m] > (1.0 + margin) * lowest if relative else rival[m] - lowest > margin
+        if wins:
+            out[i, m] = point
+            broken[i] = True
 
 
 @njit(parallel=True, cache=True)
 def tie_break_batch(points, offsets, labels, n_best, solutions, done, kinds, tuples, lower, upper, axis, margin):
-    """Where a frame's best labelings label the same markers, take the one that fits the intervals best by ``margin``.
+    """Where a frame's best labelings label the same markers, label each marker the best-fitting one wins by ``margin``.
 
     A frame qualifies when its search finished (``done``) with at least two
     best labelings, all of them stored (``n_best <= solutions.shape[1]``), and they all assign the same
     markers (they differ only in which point is which). Each is scored by
     the sum over its checks of ``((value - centre) / half-width)**2`` of their
-    intervals (:func:`_deviation`); if the lowest score is below every other by
-    more than ``margin``, that labeling replaces the frame's agreed labels.
+    intervals (:func:`_deviation`). A marker takes the lowest-scoring
+    labeling's point where every labeling that gives it another point
+    scores more than ``margin`` above it: one close tie (two points that
+    fit one marker equally) leaves that marker open, not the frame.
     Frames with a single best labeling, or whose best labelings label
     different markers (one says a marker is occluded, another labels it),
     keep the agreed labels.
@@ -791,23 +805,28 @@ def tie_break_batch(points, offsets, labels, n_best, solutions, done, kinds, tup
         The verifier's selected weak classifiers.
     margin : float
         Least difference of scores between the best-fitting labeling and
-        the runner-up.
+        any labeling that gives a marker another point.
 
     Returns
     -------
     labels : ndarray of shape (n_frames, n_markers), int64
-        A new array: the agreed labels, or the chosen labeling.
+        A new array: the agreed labels, with the markers decided added.
     broken : ndarray of shape (n_frames,), bool
-        Frames whose labels are a chosen labeling.
+        Frames with a marker decided.
     """
     out = labels.copy()
     broken = np.zeros(labels.shape[0], dtype=np.bool_)
     centre = 0.5 * (upper + lower)
     half = 0.5 * (upper - lower)
+    scores = np.empty((labels.shape[0], solutions.shape[1]))
+    rival = np.empty(labels.shape)
     for i in prange(labels.shape[0]):
         if _all_known(done, n_best, solutions, i) and _same_markers(solutions, i, n_best[i]):
             cloud = points[offsets[i] : offsets[i + 1]]
-            _decide(out, broken, i, cloud, solutions, n_best[i], kinds, tuples, centre, half, axis, margin, False)
+            _decide(
+                out, broken, i, cloud, solutions, n_best[i], kinds, tuples, centre, half, axis, margin, False,
+                scores[i], rival[i],
+            )
     return out, broken
 
 
@@ -824,9 +843,10 @@ def occlusion_tie_break_batch(points, offsets, candidates, fixed, labels, n_best
     over, one may be a marker of another set standing in for a model
     marker, which the training frames cannot weigh.) Each labeling is scored
     by the mean over its checks of ``((value - mean) / std)**2`` with the
-    training ``mean`` and ``std`` of every check (:func:`_deviation`); if
-    the runner-up's score exceeds ``(1 + margin)`` times the lowest, the
-    lowest gives the frame's labels.
+    training ``mean`` and ``std`` of every check (:func:`_deviation`). A
+    marker takes the lowest-scoring labeling's point where every labeling
+    that gives it another point, or declares it occluded, scores more than
+    ``(1 + margin)`` times the lowest.
 
     Parameters
     ----------
@@ -845,17 +865,20 @@ def occlusion_tie_break_batch(points, offsets, candidates, fixed, labels, n_best
         (:func:`~sklearn_mocap._kernels.boosting.feature_moments`).
     axis : int
     margin : float
-        Least relative excess of the runner-up's score over the lowest.
+        Least relative excess over the lowest score of any labeling that
+        gives a marker another point or none.
 
     Returns
     -------
     labels : ndarray of shape (n_frames, n_markers), int64
-        A new array: the agreed labels, or the chosen labeling.
+        A new array: the agreed labels, with the markers decided added.
     broken : ndarray of shape (n_frames,), bool
-        Frames whose labels are a chosen labeling.
+        Frames with a marker decided.
     """
     out = labels.copy()
     broken = np.zeros(labels.shape[0], dtype=np.bool_)
+    scores = np.empty((labels.shape[0], solutions.shape[1]))
+    rival = np.empty(labels.shape)
     for i in prange(labels.shape[0]):
         if not _all_known(done, n_best, solutions, i) or _same_markers(solutions, i, n_best[i]):
             continue
@@ -870,5 +893,8 @@ def occlusion_tie_break_batch(points, offsets, candidates, fixed, labels, n_best
                 n_candidates += 1
         if n_placed == n_candidates:
             cloud = points[offsets[i] : offsets[i + 1]]
-            _decide(out, broken, i, cloud, solutions, n_best[i], kinds, tuples, mean, std, axis, margin, True)
+            _decide(
+                out, broken, i, cloud, solutions, n_best[i], kinds, tuples, mean, std, axis, margin, True, scores[i],
+                rival[i],
+            )
     return out, broken

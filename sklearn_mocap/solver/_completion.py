@@ -72,13 +72,14 @@ class CompletionSolver(ParametersAddedLaterMixin, BaseEstimator):
     tie_break_margin : float or None, default=None
         Where the best labelings label the same markers with different
         points, the one whose checks lie deepest inside the verifier's
-        intervals labels the frame if it beats every other by this margin.
-        ``None``: only what they all agree on is labeled.
+        intervals labels each marker on which it beats, by this margin,
+        every labeling that gives the marker another point. ``None``: only
+        what they all agree on is labeled.
     occlusion_tie_break_margin : float or None, default=None
         Where the best labelings label different markers but each places
-        every point, the one most typical of the training frames labels the
-        frame if the next scores ``1 + margin`` times as much. ``None``:
-        only what they agree on.
+        every point, the one most typical of the training frames labels
+        each marker on which every labeling that places it otherwise scores
+        ``1 + margin`` times as much. ``None``: only what they agree on.
     relaxed_margin : float > 0 or None, default=None
         Frames left with markers and points unassigned are searched again
         from their labels with every interval widened by this share of its
