@@ -1,6 +1,6 @@
 """Static trials of held-out people, labeled by a model trained with and without static trials (issue 34).
 
-    python benchmarks/bench_static.py                      # 3 folds, every 3rd training frame
+    python benchmarks/bench_static.py                      # 3 folds, every 12th training frame
     python benchmarks/bench_static.py --quick              # 2 folds, every 16th frame, 100 walking frames
 
 Every gait session starts with a static standing trial, a pose the walks do
@@ -123,7 +123,7 @@ def label_condition(labeler, data, rows, seed):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--folds", type=int, default=3, help="GroupKFold folds by person (default 3)")
-    parser.add_argument("--train-step", type=int, default=3, help="fit on every n-th frame of a trial (default 3)")
+    parser.add_argument("--train-step", type=int, default=12, help="fit on every n-th frame of a trial (default 12)")
     parser.add_argument("--static-step", type=int, default=None,
                         help="fit on every n-th frame of a static trial (default: --train-step)")
     parser.add_argument("--folds-run", type=int, nargs="+", default=None, help="run these folds only (default all)")
