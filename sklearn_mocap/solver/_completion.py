@@ -72,9 +72,8 @@ class CompletionSolver(ParametersAddedLaterMixin, BaseEstimator):
     tie_break_margin : float or None, default=None
         Where the best labelings label the same markers with different
         points, the one whose checks lie deepest inside the verifier's
-        intervals labels each marker on which it beats, by this margin,
-        every labeling that gives the marker another point. ``None``: only
-        what they all agree on is labeled.
+        intervals labels each marker on which it beats by this margin every
+        labeling that gives it another point. ``None``: only what they agree on.
     occlusion_tie_break_margin : float or None, default=None
         Where the best labelings label different markers but each places
         every point, the one most typical of the training frames labels
