@@ -12,7 +12,10 @@
   It needs ``sphinx``, ``numpydoc``, ``sphinx_gallery`` and ``matplotlib``
   (``pip install ".[docs]"``) and is skipped without them; deselect it with
   ``-k "not docs_build"``. ``SKLEARN_MOCAP_DOCS_NO_GALLERY=1`` builds without
-  running the gallery scripts.
+  running the gallery scripts. The scripts run with
+  ``SKLEARN_MOCAP_GALLERY_QUICK=1``: every step of every example, on less data
+  than the published pages show (each script's hidden ``sphinx_gallery_start_ignore``
+  block reads it).
 """
 
 from __future__ import annotations
@@ -102,7 +105,7 @@ def test_docs_build(tmp_path):
     if os.environ.get("SKLEARN_MOCAP_DOCS_NO_GALLERY"):
         command += ["-D", "plot_gallery=0"]
     command += [str(source), str(tmp_path / "html")]
-    env = dict(os.environ, MPLBACKEND="agg")
+    env = dict(os.environ, MPLBACKEND="agg", SKLEARN_MOCAP_GALLERY_QUICK="1")
     run = subprocess.run(command, capture_output=True, text=True, env=env, timeout=1200)
     assert run.returncode == 0, (
         f"sphinx-build failed (exit {run.returncode}):\n{run.stderr[-6000:]}\n{run.stdout[-2000:]}"

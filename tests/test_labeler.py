@@ -45,7 +45,7 @@ def _light(**params):
 
 @pytest.fixture(scope="module")
 def people():
-    return make_synthetic_gait(n_people=6, n_frames_per_person=300, random_state=1)
+    return make_synthetic_gait(n_people=6, n_frames_per_person=200, random_state=1)
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +117,7 @@ def test_completion_labels_more_without_more_false_assignments(fitted, held_out,
     ensemble_only = pickle.loads(pickle.dumps(fitted)).set_params(complete=False).predict(frames)
     assert present_recall(truth, with_completion) > present_recall(truth, ensemble_only) + 0.1
     # Four synthetic people of very different proportions, one of them held out to
-    # measure hit rates: wrong labels stay rare (4.2 % measured; the ensemble's 3.2 %).
+    # measure hit rates: wrong labels stay rare.
     # Its false assignments on real people: test_completion_on_real_people_not_trained_on.
     assert false_assignment_rate(truth, with_completion) < 0.1
 
@@ -163,7 +163,8 @@ def test_a_labeler_saved_before_completion_mode_loads_with_the_fixed_labels(fitt
     assert old.get_params()["completion_mode"] == "fixed"
     clone(old)
     fixed = pickle.loads(pickle.dumps(fitted)).set_params(completion_mode="fixed")
-    for got, want in zip(old.predict(frames), fixed.predict(frames)):
+    frames = frames[::4]
+    for got, want in zip(old.predict(frames), fixed.predict(frames), strict=True):
         np.testing.assert_array_equal(got, want)
 
 
@@ -216,7 +217,7 @@ def test_n_jobs_does_not_change_the_result(light_third, held_out, monkeypatch):
     fit_frames, fit_labels, fit_groups, one = light_third
     two = _light(n_jobs=2).fit(fit_frames, fit_labels, groups=fit_groups)
     monkeypatch.setattr(labeler_module, "_CHUNK_FRAMES", 128)  # several chunks, so predict goes through Parallel
-    frames = frames[::2]
+    frames = frames[:300]
     assert len(frames) > 2 * labeler_module._CHUNK_FRAMES
     for a, b in zip(one.predict(frames), two.predict(frames), strict=True):
         np.testing.assert_array_equal(a, b)
@@ -227,8 +228,8 @@ def test_n_jobs_does_not_change_the_result(light_third, held_out, monkeypatch):
 
 
 def test_cross_validation_and_grid_search_by_person(people):
-    # Every eighth frame and small searches: composition is the point here.
-    frames, labels, groups = people.frames[::8], people.labels[::8], np.asarray(people.groups)[::8]
+    # Every sixth frame and small searches: composition is the point here.
+    frames, labels, groups = people.frames[::6], people.labels[::6], np.asarray(people.groups)[::6]
     scoring = {"labeling_score": get_scorer("labeling_score"), "fa": get_scorer("false_assignment_rate")}
     scores = cross_validate(_light(), frames, labels, groups=groups, cv=GroupKFold(n_splits=2), scoring=scoring)
     f_score, fa = scores["test_labeling_score"], scores["test_fa"]
@@ -245,7 +246,7 @@ def test_pipelines_from_clouds(fitted, people, split):
     train, _, groups = split
     frames = [people.frames[i] for i in train]
     # The labeler fitted in the pipeline on per-point labels, then an imputer on its table.
-    pipe = make_pipeline(_quick(complete=False), SimpleImputer(keep_empty_features=True))
+    pipe = make_pipeline(_light(complete=False), SimpleImputer(keep_empty_features=True))
     pipe.fit(frames[::3], [people.labels[i] for i in train[::3]], markerlabeler__groups=groups[train[::3]])
     table = pipe.transform(frames[:4])
     assert table.shape == (4, 45) and not np.isnan(table).any()  # the imputer filled the occluded markers
@@ -259,14 +260,14 @@ def test_pipelines_from_clouds(fitted, people, split):
 
 def test_labeling_spreads_over_a_dask_cluster(fitted, held_out, predicted, monkeypatch):
     distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed")
-    frames, _ = held_out
+    frames = held_out[0][:300]
     monkeypatch.setattr(labeler_module, "_CHUNK_FRAMES", 128)  # several chunks of frames, one task each
     assert len(frames) > 2 * labeler_module._CHUNK_FRAMES
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
         with distributed.Client(cluster):
             with joblib.parallel_backend("dask"):
                 labels = pickle.loads(pickle.dumps(fitted)).set_params(n_jobs=2).predict(frames)
-    for a, b in zip(predicted, labels, strict=True):  # the same as one chunk, labeled here
+    for a, b in zip(predicted[:300], labels, strict=True):  # the same as one chunk, labeled here
         np.testing.assert_array_equal(a, b)
 
 

@@ -34,7 +34,16 @@ from sklearn_mocap.ensemble import GreedyBottomUp, PartialSolverEnsembleSearch
 from sklearn_mocap.metrics import false_assignment_rate, false_occlusion_rate, present_recall
 from sklearn_mocap.simulation import simulate_frames
 
-data = make_synthetic_gait(n_people=6, n_frames_per_person=350, random_state=0)
+n_frames = 350  # per person
+# sphinx_gallery_start_ignore
+# tests/test_docs.py runs the gallery with SKLEARN_MOCAP_GALLERY_QUICK=1: the same steps on
+# less data, so that the test suite runs every example quickly. Not shown in the docs.
+import os
+
+if os.environ.get("SKLEARN_MOCAP_GALLERY_QUICK"):
+    n_frames = 120
+# sphinx_gallery_end_ignore
+data = make_synthetic_gait(n_people=6, n_frames_per_person=n_frames, random_state=0)
 groups = data.groups
 test = groups == data.subjects[-1]
 n_markers = len(data.marker_names)

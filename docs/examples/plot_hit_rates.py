@@ -31,7 +31,16 @@ import numpy as np
 from sklearn_mocap.datasets import make_synthetic_gait
 from sklearn_mocap.ensemble import GreedyBottomUp, PartialSolverEnsembleSearch
 
-data = make_synthetic_gait(n_people=6, n_frames_per_person=250, random_state=0)
+n_frames = 250  # per person
+# sphinx_gallery_start_ignore
+# tests/test_docs.py runs the gallery with SKLEARN_MOCAP_GALLERY_QUICK=1: the same steps on
+# less data, so that the test suite runs every example quickly. Not shown in the docs.
+import os
+
+if os.environ.get("SKLEARN_MOCAP_GALLERY_QUICK"):
+    n_frames = 120
+# sphinx_gallery_end_ignore
+data = make_synthetic_gait(n_people=6, n_frames_per_person=n_frames, random_state=0)
 names = data.marker_names
 
 search = PartialSolverEnsembleSearch(

@@ -28,7 +28,16 @@ from sklearn_mocap.metrics import false_assignment_rate, present_recall
 from sklearn_mocap.simulation import simulate_frames
 from sklearn_mocap.solver import PartialSolver
 
-data = make_synthetic_gait(n_people=6, n_frames_per_person=150, random_state=0)
+n_frames, n_mining_rounds = 150, 2  # frames per person; rounds of hard-negative mining
+# sphinx_gallery_start_ignore
+# tests/test_docs.py runs the gallery with SKLEARN_MOCAP_GALLERY_QUICK=1: the same steps on
+# less data, so that the test suite runs every example quickly. Not shown in the docs.
+import os
+
+if os.environ.get("SKLEARN_MOCAP_GALLERY_QUICK"):
+    n_frames, n_mining_rounds = 80, 1
+# sphinx_gallery_end_ignore
+data = make_synthetic_gait(n_people=6, n_frames_per_person=n_frames, random_state=0)
 groups = np.asarray(data.groups)
 held_out = groups == data.subjects[-1]
 
@@ -36,7 +45,7 @@ solver = PartialSolver(
     max_occluded=4,  # markers the search may declare occluded
     n_occlusions=4,  # occlusions in the frames it mines hard negatives from
     n_mining_frames=200,
-    n_mining_rounds=2,
+    n_mining_rounds=n_mining_rounds,
     random_state=0,
 )
 solver.fit(data.marker_arrays[~held_out], groups=groups[~held_out])

@@ -36,7 +36,16 @@ from sklearn_mocap.ensemble import GreedyBottomUp
 from sklearn_mocap.simulation import simulate_frames
 from sklearn_mocap.solver import PartialSolver
 
-data = make_synthetic_gait(n_people=12, n_frames_per_person=100, random_state=1)
+n_frames = 100  # per person
+# sphinx_gallery_start_ignore
+# tests/test_docs.py runs the gallery with SKLEARN_MOCAP_GALLERY_QUICK=1: the same steps on
+# less data, so that the test suite runs every example quickly. Not shown in the docs.
+import os
+
+if os.environ.get("SKLEARN_MOCAP_GALLERY_QUICK"):
+    n_frames = 40
+# sphinx_gallery_end_ignore
+data = make_synthetic_gait(n_people=12, n_frames_per_person=n_frames, random_state=1)
 groups = data.groups
 labeler_people = np.isin(groups, data.subjects[:4])
 rows = np.flatnonzero(labeler_people)
