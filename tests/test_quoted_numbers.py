@@ -203,16 +203,16 @@ def test_prose_numbers_come_from_the_cited_results_files(page):
 
 def test_the_prose_check_fails_on_a_number_typed_by_hand():
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    assert "fixed 0.646 %" in readme and not _misquotes(readme)
-    typed = readme.replace("fixed 0.646 %", "fixed 0.647 %")
-    assert [n for _, n, _ in _misquotes(typed)] == ["0.647"]
+    assert "fixed 0.609 %" in readme and not _misquotes(readme)
+    typed = readme.replace("fixed 0.609 %", "fixed 0.608 %")
+    assert [n for _, n, _ in _misquotes(typed)] == ["0.608"]
     # a rounding of the file's number passes, a number no file holds fails
-    cited = "Raw clouds (``benchmarks/results/completion-modes.md``): recall {} at FA 0.435 %."
-    assert not _misquotes(cited.format("97.62 %"))  # the file: 97.618
-    assert [n for _, n, _ in _misquotes(cited.format("97.63 %"))] == ["97.63"]
+    cited = "Raw clouds (``benchmarks/results/completion-modes.md``): recall {} at FA 0.395 %."
+    assert not _misquotes(cited.format("97.90 %"))  # the file: 97.901
+    assert [n for _, n, _ in _misquotes(cited.format("97.95 %"))] == ["97.95"]
     assert [n for _, n, _ in _misquotes(cited.format("98 %"))] == ["98"]  # an integer is no rounding
     # a measured percentage with no file named fails; parameters do not count
     assert [n for _, n, _ in _misquotes("It labels 97.62 % of the markers.")] == ["97.62"]
-    parameters = ("Raw clouds (``peers.md``): recall 97.62 % with ``relaxed_margin=0.03``, every"
+    parameters = ("Raw clouds (``peers.md``): recall 97.90 % with ``relaxed_margin=0.03``, every"
                   " interval 3 % wider, target 0.9999 in `--target-hit-rate 0.9999`, 40 mm.")
     assert [n for _, n, _ in _misquotes(parameters)] == ["0.9999"]  # in prose, a decimal is checked
