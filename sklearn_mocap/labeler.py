@@ -98,8 +98,8 @@ _COMPLETION_RELAXED_MARGIN = 0.03
 #: the true labelings of new people that fail by more than 3 % mostly fail one check, by less.
 _COMPLETION_RELAXED_OUTLIER_MARGIN = 0.10
 #: Its tie break between best labelings of different markers that place every point
-#: (``CompletionSolver.occlusion_tie_break_margin``): the most typical wins when the
-#: runner-up scores 15 % more.
+#: (``CompletionSolver.occlusion_tie_break_margin``): the most typical labels a marker
+#: where every labeling that places it otherwise scores 15 % more.
 _COMPLETION_OCCLUSION_TIE_BREAK = 0.15
 #: The default of ``max_points``: above the largest raw cloud of gait-mcgill and gait-gea
 #: (every real frame is searched whole) and small enough that a frame's search stays cheap.

@@ -61,8 +61,8 @@ class CompletionResult:
         Frames given up at the node budget, and frames whose fixed labels
         fail a check among themselves; both keep their fixed labels only.
     tie_broken : ndarray of shape (n_frames,), bool
-        Frames whose ``labels`` are the best-fitting of their best
-        labelings rather than what they all agree on (see
+        Frames where the best-fitting of their best labelings labels a
+        marker they do not all agree on (see
         ``tie_break_margin`` and ``occlusion_tie_break_margin`` of
         :class:`CompletionSolver`).
     relaxed : ndarray of shape (n_frames,), bool
