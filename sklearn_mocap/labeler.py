@@ -14,6 +14,7 @@ answer (the paper's method).
 
 from __future__ import annotations
 
+import copy
 import numbers
 import time
 import warnings
@@ -39,7 +40,7 @@ from .utils._persistence import ParametersAddedLaterMixin, VersionStampMixin
 from .utils._progress import progress_context
 from .verifier import GeometricAdaBoostVerifier
 
-__all__ = ["MarkerLabeler"]
+__all__ = ["MarkerLabeler", "tie_break_scale"]
 
 #: Frames per task when labeling goes through ``Parallel`` (results do not depend on it).
 _CHUNK_FRAMES = 512
@@ -72,6 +73,10 @@ _COMPLETION_SOLUTIONS = 512
 #: a marker of another set next to a model marker is decided by fit, not left unlabeled,
 #: where the best fit wins that marker clearly.
 _COMPLETION_TIE_BREAK = 2.0
+#: The target hit rate at which the completion pass's tie breaks use the completion
+#: solver's own margins (the default ``target_hit_rate``, at which those were chosen):
+#: another target scales them (:func:`tie_break_scale`).
+_TIE_BREAK_TARGET = 0.9999
 #: The sizes of people it also learns from (``PartialSolver.scale_augmentation``):
 #: nine training people do not span the sizes of the next ones.
 _COMPLETION_SCALES = (0.95, 1.05)
@@ -217,6 +222,35 @@ def _fit_completion(solver, arrays, groups, clutter, climb_orders=True, verbose=
         return solver._fit(arrays, groups, clutter, climb_orders=False)
 
 
+def tie_break_scale(target_hit_rate, n_markers):
+    """Per marker, the factor by which a target hit rate scales the completion pass's tie-break margins.
+
+    A tie break's score gap (a sum of squared deviations of the checks) is,
+    for checks with Gaussian errors, proportional to the log-likelihood ratio
+    of the two labelings. The gap that makes the winner right with
+    probability ``t`` then grows with the log-odds ``ln(t / (1 - t))``. So the
+    factor is the target's log-odds over those of ``_TIE_BREAK_TARGET``: 1 at
+    the default target, ``inf`` (no tie decided) at 1, 0 at 0.5 and below.
+
+    >>> tie_break_scale([0.99, 0.9999, 1.0], 3).round(3).tolist()
+    [0.499, 1.0, inf]
+    """
+    targets = np.asarray(target_hit_rate, dtype=float)
+    if targets.size not in (1, n_markers):
+        raise ValueError(f"target_hit_rate has {targets.size} values; the marker model has {n_markers} markers.")
+    targets = np.broadcast_to(targets.ravel(), (n_markers,))
+    with np.errstate(divide="ignore"):
+        log_odds = np.log(targets) - np.log1p(-targets)
+    return np.clip(log_odds / np.log(_TIE_BREAK_TARGET / (1 - _TIE_BREAK_TARGET)), 0.0, np.inf)
+
+
+def _scaled_margin(margin, scale):
+    """A tie-break margin times ``scale`` per marker (``inf`` where the scale is, even for a zero margin)."""
+    if margin is None:
+        return None
+    return np.where(np.isinf(scale), np.inf, np.asarray(margin, dtype=float) * scale)
+
+
 def _label_chunk(ensemble, completion, frames, mode, evidence=True):
     """Labels and their evidence for one chunk of validated frames (``mode``: see :func:`_complete`).
 
@@ -248,8 +282,7 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
 
     The labels come from a completion pass (:class:`~sklearn_mocap.solver.CompletionSolver`),
     alone or with an ensemble of partial solvers (:class:`~sklearn_mocap.ensemble.PartialSolverEnsembleSearch`),
-    or with ``complete=False`` from that ensemble alone (the paper's method).
-    The evidence for the defaults: :ref:`design_decisions`.
+    or with ``complete=False`` from that ensemble alone (the paper's method). Evidence: :ref:`design_decisions`.
 
     Parameters
     ----------
@@ -258,7 +291,8 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
     vertical_axis : {'x', 'y', 'z'}, int or None, default='z'
         The capture's vertical axis (``None``: the model's own).
     target_hit_rate : float or array-like of shape (n_markers,), default=0.9999
-        Hit rate on held-out people an ensemble solver must reach to be trusted (τ_i).
+        Hit rate on held-out people an ensemble solver must reach to be trusted (τ_i); in the
+        completion pass, how clearly its ties must be won (:func:`tie_break_scale`).
     strategy : str or BaseSearchStrategy, default='greedy-bottom-up'
         How the ensemble's solvers are searched: ``'greedy-bottom-up'``, ``'greedy-top-down'``,
         ``'genetic'`` (budgeted to fit in minutes), or a strategy of :mod:`sklearn_mocap.ensemble`.
@@ -498,7 +532,7 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
         size = min(_CHUNK_FRAMES, _PROGRESS_CHUNK_FRAMES) if self.verbose else _CHUNK_FRAMES
         chunks = [frames[i : i + size] for i in range(0, len(frames), size)]
         # complete=False on a fitted labeler labels with the ensemble alone (the paper's method).
-        completion = self.completion_ if self.complete else None
+        completion = self._completion_at_target() if self.complete else None
         tic = time.perf_counter()
         if len(chunks) == 1:
             outputs = [_label_chunk(self.ensemble_, completion, chunks[0], self.completion_mode, evidence)]
@@ -528,6 +562,22 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
         if checks and self._screen(given, out[0]):
             out = [None if rows is None else [np.full_like(r, fill) for r in rows] for rows, fill in zip(out, fills)]
         return tuple(out)
+
+    def _completion_at_target(self):
+        """``completion_`` with its tie-break margins scaled to ``target_hit_rate`` (itself at the default).
+
+        A stricter target needs each tie be won by more, so the pass labels
+        fewer markers and makes fewer wrong labels (:func:`tie_break_scale`).
+        """
+        completion = self.completion_
+        scale = tie_break_scale(self.target_hit_rate, self.model_.n_markers)
+        if completion is None or np.all(scale == 1.0) or not hasattr(completion, "occlusion_tie_break_margin"):
+            return completion
+        # A shallow copy: the fitted solver is shared, not changed.
+        scaled = copy.copy(completion)
+        scaled.tie_break_margin = _scaled_margin(completion.tie_break_margin, scale)
+        scaled.occlusion_tie_break_margin = _scaled_margin(completion.occlusion_tie_break_margin, scale)
+        return scaled
 
     def _screen(self, frames, labels):
         """Warn where the frames do not look like the training frames; ``True`` when their labels must go."""

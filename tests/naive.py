@@ -258,9 +258,9 @@ def _squared_deviations(cloud, labeling, kinds, tuples, axis, centre, scale, usa
 
 
 def _decide_by_marker_naive(labels, solutions, scores, beats):
-    """Each marker the lowest-scoring labeling places takes its point where ``beats(rival, lowest)`` for every rival.
+    """Each marker the lowest-scoring labeling places takes its point where ``beats(rival, lowest, m)`` for every rival.
 
-    A rival of a marker is a labeling that gives it another point or none.
+    A rival of marker ``m`` is a labeling that gives it another point or none.
     Returns the labels and whether any was added.
     """
     scores = np.asarray(scores, dtype=float)
@@ -269,7 +269,7 @@ def _decide_by_marker_naive(labels, solutions, scores, beats):
     for m in range(solutions.shape[1]):
         point = solutions[chosen, m]
         rivals = scores[solutions[:, m] != point]
-        if point >= 0 and out[m] != point and all(beats(r, scores[chosen]) for r in rivals):
+        if point >= 0 and out[m] != point and all(beats(r, scores[chosen], m) for r in rivals):
             out[m] = point
     return out, bool(np.any(out != labels))
 
@@ -286,7 +286,8 @@ def tie_break_frame_naive(cloud, labels, solutions, kinds, tuples, lower, upper,
     usable = (half > 0) & np.isfinite(half)
     scores = [np.sum(_squared_deviations(cloud, labeling, kinds, tuples, axis, centre, half, usable))
               for labeling in solutions]
-    return _decide_by_marker_naive(labels, solutions, scores, lambda rival, lowest: rival - lowest > margin)
+    margin = np.broadcast_to(np.asarray(margin, dtype=float), labels.shape)
+    return _decide_by_marker_naive(labels, solutions, scores, lambda rival, lowest, m: rival - lowest > margin[m])
 
 
 def occlusion_tie_break_frame_naive(cloud, candidates, fixed, labels, solutions, kinds, tuples, mean, std, axis, margin):
@@ -304,4 +305,5 @@ def occlusion_tie_break_frame_naive(cloud, candidates, fixed, labels, solutions,
     for labeling in solutions:
         squares = _squared_deviations(cloud, labeling, kinds, tuples, axis, mean, std, usable)
         scores.append(np.mean(squares) if squares.size else 0.0)
-    return _decide_by_marker_naive(labels, solutions, scores, lambda rival, lowest: rival > (1 + margin) * lowest)
+    margin = np.broadcast_to(np.asarray(margin, dtype=float), labels.shape)
+    return _decide_by_marker_naive(labels, solutions, scores, lambda rival, lowest, m: rival > (1 + margin[m]) * lowest)

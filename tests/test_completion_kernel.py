@@ -259,7 +259,8 @@ def test_the_kernels_agree_on_larger_clouds(seed, n_extra, n_missing):
 def _tie_break(frames, result, kinds, tuples, lo, hi, margin):
     labels, best, n_best, solutions, nodes, status = result
     points, offsets, _ = _csr(frames)
-    return tie_break_batch(points, offsets, labels, n_best, solutions, status == 0, kinds, tuples, lo, hi, 2, margin)
+    margins = np.broadcast_to(np.asarray(margin, dtype=float), labels.shape[1:]).copy()  # one per marker
+    return tie_break_batch(points, offsets, labels, n_best, solutions, status == 0, kinds, tuples, lo, hi, 2, margins)
 
 
 def test_tie_break_takes_the_point_that_fits_best():
@@ -297,10 +298,12 @@ def test_a_close_tie_leaves_only_its_own_marker_open():
 
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 10_000), n_decoys=st.integers(0, 3), n_missing=st.integers(0, 2),
-       margin=st.sampled_from([0.0, 0.5, 3.0]), max_solutions=st.sampled_from([2, 6, 32]))
+       margin=st.sampled_from([0.0, 0.5, 3.0, "per marker"]), max_solutions=st.sampled_from([2, 6, 32]))
 def test_tie_break_agrees_with_its_twin(seed, n_decoys, n_missing, margin, max_solutions):
     rng = np.random.RandomState(seed)
     n_markers = 5
+    if margin == "per marker":  # each marker its own margin, as a target hit rate per marker gives
+        margin = rng.choice([0.0, 0.5, 3.0, np.inf], size=n_markers)
     template = rng.normal(scale=100.0, size=(n_markers, 3))
     kinds, tuples, lo, hi = _random_features(rng, n_markers, 20, template, 6.0)
     present = np.sort(rng.choice(n_markers, n_markers - n_missing, replace=False))
@@ -331,7 +334,7 @@ def _occlusion_tie_break(frames, fixed, result, kinds, tuples, mean, std, margin
     points, offsets, mask = _csr(frames, candidates)
     return occlusion_tie_break_batch(
         points, offsets, mask, np.asarray(fixed, dtype=np.int64), labels, n_best, solutions, status == 0, kinds,
-        tuples, mean, std, 2, margin,
+        tuples, mean, std, 2, np.broadcast_to(np.asarray(margin, dtype=float), labels.shape[1:]).copy(),
     )
 
 
@@ -373,10 +376,12 @@ def test_occlusion_tie_break_takes_the_most_typical_labeling_where_no_point_is_l
 
 @settings(max_examples=80, deadline=None)
 @given(seed=st.integers(0, 10_000), n_missing=st.integers(1, 2), n_fixed=st.integers(0, 1),
-       margin=st.sampled_from([0.0, 0.2, 2.0]), max_solutions=st.sampled_from([2, 8, 64]))
+       margin=st.sampled_from([0.0, 0.2, 2.0, "per marker"]), max_solutions=st.sampled_from([2, 8, 64]))
 def test_occlusion_tie_break_agrees_with_its_twin(seed, n_missing, n_fixed, margin, max_solutions):
     rng = np.random.RandomState(seed)
     n_markers = 5
+    if margin == "per marker":
+        margin = rng.choice([0.0, 0.2, 2.0, np.inf], size=n_markers)
     template = rng.normal(scale=100.0, size=(n_markers, 3))
     # Wide intervals, so that labelings of different markers tie.
     kinds, tuples, lo, hi = _random_features(rng, n_markers, 12, template, 40.0)

@@ -736,13 +736,14 @@ def _same_markers(solutions, i, k):
 
 @njit(cache=True, _nrt=False)
 def _decide(out, broken, i, cloud, solutions, k, kinds, tuples, centre, scale, axis, margin, relative, scores, rival):
-    """Score frame ``i``'s ``k`` best labelings by :func:`_deviation`; each marker the lowest wins by ``margin`` takes its point.
+    """Score frame ``i``'s ``k`` best labelings by :func:`_deviation`; each marker the lowest wins by its margin takes its point.
 
-    ``relative=False``: the score is the sum, and a labeling wins a marker
-    when every labeling that gives the marker another point (or none)
-    scores more than ``margin`` above it. ``relative=True``: the mean over
-    the checks (labelings of different markers check different features),
-    and those must score more than ``(1 + margin)`` times as much. So one
+    ``margin`` holds one margin per marker. ``relative=False``: the score is
+    the sum, and a labeling wins marker ``m`` when every labeling that gives
+    the marker another point (or none) scores more than ``margin[m]`` above
+    it. ``relative=True``: the mean over the checks (labelings of different
+    markers check different features), and those must score more than
+    ``(1 + margin[m])`` times as much. So one
     close tie leaves only its own markers open, not the frame. ``scores``
     (``k`` values) and ``rival`` (one per marker) are scratch rows.
     """
@@ -770,7 +771,7 @@ def _decide(out, broken, i, cloud, solutions, k, kinds, tuples, centre, scale, a
         point = solutions[i, chosen, m]
         if point < 0 or out[i, m] == point:
             continue
-        wins = rival[m] > (1.0 + margin) * lowest if relative else rival[m] - lowest > margin
+        wins = rival[m] > (1.0 + margin[m]) * lowest if relative else rival[m] - lowest > margin[m]
         if wins:
             out[i, m] = point
             broken[i] = True
@@ -786,7 +787,7 @@ def tie_break_batch(points, offsets, labels, n_best, solutions, done, kinds, tup
     the sum over its checks of ``((value - centre) / half-width)**2`` of their
     intervals (:func:`_deviation`). A marker takes the lowest-scoring
     labeling's point where every labeling that gives it another point
-    scores more than ``margin`` above it: one close tie (two points that
+    scores more than its ``margin`` above it: one close tie (two points that
     fit one marker equally) leaves that marker open, not the frame.
     Frames with a single best labeling, or whose best labelings label
     different markers (one says a marker is occluded, another labels it),
@@ -803,9 +804,10 @@ def tie_break_batch(points, offsets, labels, n_best, solutions, done, kinds, tup
         keep their labels.
     kinds, tuples, lower, upper, axis
         The verifier's selected weak classifiers.
-    margin : float
-        Least difference of scores between the best-fitting labeling and
-        any labeling that gives a marker another point.
+    margin : ndarray of shape (n_markers,)
+        Per marker, the least difference of scores between the
+        best-fitting labeling and any labeling that gives the marker
+        another point (``inf``: never decided).
 
     Returns
     -------
@@ -846,7 +848,7 @@ def occlusion_tie_break_batch(points, offsets, candidates, fixed, labels, n_best
     training ``mean`` and ``std`` of every check (:func:`_deviation`). A
     marker takes the lowest-scoring labeling's point where every labeling
     that gives it another point, or declares it occluded, scores more than
-    ``(1 + margin)`` times the lowest.
+    ``(1 + margin)`` times the lowest (its own margin for each marker).
 
     Parameters
     ----------
@@ -864,9 +866,9 @@ def occlusion_tie_break_batch(points, offsets, candidates, fixed, labels, n_best
         Their values over the training frames
         (:func:`~sklearn_mocap._kernels.boosting.feature_moments`).
     axis : int
-    margin : float
-        Least relative excess over the lowest score of any labeling that
-        gives a marker another point or none.
+    margin : ndarray of shape (n_markers,)
+        Per marker, the least relative excess over the lowest score of any
+        labeling that gives the marker another point or none.
 
     Returns
     -------

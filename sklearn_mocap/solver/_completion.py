@@ -69,12 +69,12 @@ class CompletionSolver(ParametersAddedLaterMixin, BaseEstimator):
     forward_node_budget : int or None, default=None
         Assignments the forward-checking search tries per frame; ``None``:
         the first search's budget.
-    tie_break_margin : float or None, default=None
+    tie_break_margin : float, array-like of shape (n_markers,) or None, default=None
         Where the best labelings label the same markers with different
         points, the one whose checks lie deepest inside the verifier's
-        intervals labels each marker on which it beats by this margin every
-        labeling that gives it another point. ``None``: only what they agree on.
-    occlusion_tie_break_margin : float or None, default=None
+        intervals labels each marker on which it beats by this margin (or the
+        marker's own) every labeling that gives it another point. ``None``: only what they agree on.
+    occlusion_tie_break_margin : float, array-like of shape (n_markers,) or None, default=None
         Where the best labelings label different markers but each places
         every point, the one most typical of the training frames labels
         each marker on which every labeling that places it otherwise scores
@@ -136,8 +136,8 @@ class CompletionSolver(ParametersAddedLaterMixin, BaseEstimator):
         "node_budget": [None, Interval(numbers.Integral, 1, None, closed="left")],
         "forward_fallback": ["boolean"],
         "forward_node_budget": [None, Interval(numbers.Integral, 1, None, closed="left")],
-        "tie_break_margin": [None, Interval(numbers.Real, 0, None, closed="left")],
-        "occlusion_tie_break_margin": [None, Interval(numbers.Real, 0, None, closed="left")],
+        "tie_break_margin": [None, Interval(numbers.Real, 0, None, closed="left"), "array-like"],
+        "occlusion_tie_break_margin": [None, Interval(numbers.Real, 0, None, closed="left"), "array-like"],
         "relaxed_margin": [None, Interval(numbers.Real, 0, None, closed="neither")],
         "relaxed_outlier_margin": [None, Interval(numbers.Real, 0, None, closed="neither")],
         "frame_node_budget": [None, Interval(numbers.Integral, 1, None, closed="left")],

@@ -144,24 +144,39 @@ def break_ties(solver, points, offsets, candidates, fixed, labels, n_best, solut
     intervals ``lower``, ``upper`` (those the search used);
     ``occlusion_tie_break_margin``: labelings of different markers that
     place every ``candidates`` point, by the checks' training moments (a
-    solver without them, saved before they existed, skips it).
+    solver without them, saved before they existed, skips it). Each margin
+    is one for every marker or one per marker of the solver's subset.
     """
     v = solver.verifier_
+    n_markers = labels.shape[1]
     broken = np.zeros(len(labels), dtype=np.bool_)
     if tie_break_margin is not None:
         labels, broken = tie_break_batch(
             points, offsets, labels, n_best, solutions, done, v.feature_kinds_, v.feature_markers_, lower, upper,
-            v.vertical_axis_, float(tie_break_margin),
+            v.vertical_axis_, per_marker_margins(tie_break_margin, n_markers),
         )
     mean = getattr(solver, "check_mean_", None)
     if occlusion_tie_break_margin is not None and mean is not None:
         labels, occlusion_broken = occlusion_tie_break_batch(
             points, offsets, np.ascontiguousarray(candidates), np.ascontiguousarray(fixed), labels, n_best,
             solutions, done, v.feature_kinds_, v.feature_markers_, mean, solver.check_std_, v.vertical_axis_,
-            float(occlusion_tie_break_margin),
+            per_marker_margins(occlusion_tie_break_margin, n_markers),
         )
         broken |= occlusion_broken
     return labels, broken
+
+
+def per_marker_margins(margin, n_markers):
+    """A tie break's margin (one, or one per marker) as ``n_markers`` floats; a clear error for a wrong shape."""
+    margins = np.asarray(margin, dtype=np.float64)
+    if margins.ndim == 0:
+        return np.full(n_markers, float(margins))
+    if margins.shape != (n_markers,) or np.isnan(margins).any() or (margins < 0).any():
+        raise ValueError(
+            f"A tie break margin must be one number or {n_markers} (one per marker), none negative or NaN; "
+            f"got shape {margins.shape}."
+        )
+    return np.ascontiguousarray(margins)
 
 
 def relaxed_search(solver, points, offsets, mask, labels, done, max_occluded, node_budget, max_solutions, margin,
