@@ -104,6 +104,7 @@ def write_report(args, argv, started, load_before, seconds, rows):
                        "margin scale": float(tie_break_scale(target, N_MARKERS)[0]), "frames": int(w.sum()),
                        "labels": int(part["labels"].sum()),
                        **{k: float(np.average(part[k], weights=w)) for k in ("FA %", "recall %")}})
+    plot_curve(pd.DataFrame(pooled), out.with_suffix(".png"))
     command = " ".join(["python", "benchmarks/bench_target_hit_rate.py", *(sys.argv[1:] if argv is None else argv)])
     lines = [
         "# The target hit rate in the default completion mode (issue 34)",
@@ -127,6 +128,8 @@ def write_report(args, argv, started, load_before, seconds, rows):
         "",
         "## Pooled over folds",
         "",
+        f"FA against recall, one point per target: `{out.with_suffix('.png').name}`.",
+        "",
         markdown_table(pd.DataFrame(pooled), digits=3),
         "",
         "## Per fold",
@@ -136,6 +139,27 @@ def write_report(args, argv, started, load_before, seconds, rows):
     ]
     out.with_suffix(".md").write_text("\n".join(lines))
     print(f"wrote {out.with_suffix('.md')}")
+
+
+def plot_curve(pooled, path):
+    """FA against recall, one line per condition, each point labeled with its target."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, pooled["condition"].nunique(), figsize=(10, 4.2))
+    for ax, (condition, part) in zip(np.atleast_1d(axes), pooled.groupby("condition", sort=False)):
+        ax.plot(part["FA %"], part["recall %"], "o-")
+        for target, fa, recall in part[["target", "FA %", "recall %"]].to_numpy():
+            ax.annotate(f"{target:g}", (fa, recall), textcoords="offset points", xytext=(4, 4), fontsize=8)
+        ax.set_xlabel("false assignments, FA (%)")
+        ax.set_ylabel("present markers labeled, recall (%)")
+        ax.set_title(f"held-out people's {condition} raw clouds")
+    fig.suptitle("target_hit_rate in completion_mode='alone' (gait-mcgill, GroupKFold by person)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,10 @@ Runs, one process each, and writes into ``benchmarks/results/``:
    and gait-gea, both directions), our labeler and the peers on the same
    frames (``crosslab.md``);
 5. ``bench_static.py``: static trials of held-out people, labeled by models
-   trained with and without static trials (``static.md``).
+   trained with and without static trials (``static.md``);
+6. ``bench_target_hit_rate.py``: the target hit rate's trade of wrong labels
+   for missing ones in the default completion mode, on ``bench_static.py``'s
+   fits (``target-hit-rate.md``, ``target-hit-rate.png``).
 
 The fitted labelers are shared between the steps through a cache folder of
 this run only (``fitted.py``), so every fit time reported was measured in
@@ -51,6 +54,7 @@ STEPS = {
     "speed": ("bench_speed.py", [], ["--quick"]),
     "crosslab": ("bench_crosslab.py", [], ["--quick"]),
     "static": ("bench_static.py", [], ["--quick"]),
+    "target": ("bench_target_hit_rate.py", [], ["--quick"]),
 }
 
 
