@@ -46,7 +46,7 @@ from threadpoolctl import threadpool_limits
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from common import labeling_rates, load_average, machine, markdown_table  # noqa: E402
+from common import labeling_rates, load_average, markdown_table, report_head  # noqa: E402
 from fitted import fitted_labeler, training_clutter  # noqa: E402
 from frozen import MISLABELED_TRIAL  # noqa: E402
 
@@ -191,13 +191,7 @@ def write_report(args, argv, started, load_before, seconds, rows, person_rows, f
                        "lowest person recall %": float(part["recall %"].min())})
     command = " ".join(["python", "benchmarks/bench_static.py", *(sys.argv[1:] if argv is None else argv)])
     lines = [
-        "# Static trials of held-out people (issue 34)",
-        "",
-        f"{machine()}. {started:%Y-%m-%d %H:%M}, load average before/after {load_before} / {load_average()}, "
-        f"{seconds / 60:.1f} min: `{command}`",
-        "",
-        "## Protocol",
-        "",
+        *report_head("Static trials of held-out people (issue 34)", started, load_before, seconds, command),
         f"- gait-mcgill, `GroupKFold({args.folds})` by person; two default `MarkerLabeler(random_state=0)` per "
         "fold, fitted on the training people's model markers and their other recorded points (labeled -1): "
         "`walks` on the Straight and Turn trials, `walks+static` on those and the Static trials. "

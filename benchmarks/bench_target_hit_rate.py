@@ -36,7 +36,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from bench_static import CONDITIONS, MODELS, N_MARKERS, shuffled, test_rows, training_rows  # noqa: E402
-from common import labeling_rates, load_average, machine, markdown_table  # noqa: E402
+from common import labeling_rates, load_average, markdown_table, report_head  # noqa: E402
 from fitted import fitted_labeler, training_clutter  # noqa: E402
 
 from sklearn_mocap.datasets import load_gait  # noqa: E402
@@ -65,7 +65,7 @@ def main(argv=None):
     started, load_before, tic = datetime.now(), load_average(), time.perf_counter()
     data = load_gait(trial_types=("Static", "Straight", "Turn"))
     people = np.asarray(data.subjects)
-    rows_out = []
+    rows_out, pooled = [], {}
     for fold, (train_idx, test_idx) in enumerate(GroupKFold(n_splits=args.folds).split(people, groups=people)):
         train_people, test_people = set(people[train_idx]), set(people[test_idx])
         rows = training_rows(data, train_people, MODELS[MODEL], args.train_step, args.train_step)
@@ -84,36 +84,32 @@ def main(argv=None):
                     predicted = labeler.predict(frames)
                     cpu = time.process_time() - cpu
                 rates = labeling_rates(truth, predicted, N_MARKERS)
+                answers = pooled.setdefault((condition, target), ([], []))
+                answers[0].extend(truth)
+                answers[1].extend(predicted)
                 rows_out.append({"fold": fold, "condition": condition, "target": target, "frames": len(frames),
                                  "labels": int(sum((p >= 0).sum() for p in predicted)), **rates, "label CPU s": cpu})
                 print(f"  {condition} target {target}: FA {rates['FA %']:.3f} recall {rates['recall %']:.3f}",
                       flush=True)
-    write_report(args, argv, started, load_before, time.perf_counter() - tic, rows_out)
+    pooled_rows = [
+        {"condition": condition, "target": target, "margin scale": float(tie_break_scale(target, N_MARKERS)[0]),
+         "frames": len(truth), "labels": int(sum((p >= 0).sum() for p in predicted)),
+         **labeling_rates(truth, predicted, N_MARKERS)}
+        for (condition, target), (truth, predicted) in pooled.items()
+    ]
+    write_report(args, argv, started, load_before, time.perf_counter() - tic, rows_out, pooled_rows)
 
 
-def write_report(args, argv, started, load_before, seconds, rows):
-    scores = pd.DataFrame(rows)
+def write_report(args, argv, started, load_before, seconds, rows, pooled):
+    scores, pooled = pd.DataFrame(rows), pd.DataFrame(pooled)
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     scores.to_csv(out.with_suffix(".csv"), index=False)
-    pooled = []
-    for (condition, target), part in scores.groupby(["condition", "target"], sort=False):
-        # Pooled over folds, weighted by frames (each fold's rates are over its own frames).
-        w = part["frames"].to_numpy(float)
-        pooled.append({"condition": condition, "target": target,
-                       "margin scale": float(tie_break_scale(target, N_MARKERS)[0]), "frames": int(w.sum()),
-                       "labels": int(part["labels"].sum()),
-                       **{k: float(np.average(part[k], weights=w)) for k in ("FA %", "recall %")}})
-    plot_curve(pd.DataFrame(pooled), out.with_suffix(".png"))
+    pooled.to_csv(out.with_name(out.name + ".pooled.csv"), index=False)
+    plot_curve(pooled, out.with_suffix(".png"))
     command = " ".join(["python", "benchmarks/bench_target_hit_rate.py", *(sys.argv[1:] if argv is None else argv)])
     lines = [
-        "# The target hit rate in the default completion mode (issue 34)",
-        "",
-        f"{machine()}. {started:%Y-%m-%d %H:%M}, load average before/after {load_before} / {load_average()}, "
-        f"{seconds / 60:.1f} min: `{command}`",
-        "",
-        "## Protocol",
-        "",
+        *report_head("The target hit rate in the default completion mode (issue 34)", started, load_before, seconds, command),
         f"- gait-mcgill, `GroupKFold({args.folds})` by person; per fold one default `MarkerLabeler(random_state=0)` "
         "fitted on the training people's walking and static trials (model markers and, labeled -1, their other "
         f"recorded points), every {args.train_step}th frame; `HC040A/Straight/HC040A14` left out of training "
@@ -123,18 +119,18 @@ def write_report(args, argv, started, load_before, seconds, rows):
         "- Each target set on the fitted labeler (`completion_mode='alone'`: the completion pass's fit does not "
         "read it). `margin scale`: the factor on the tie breaks' margins (`tie_break_scale`; 1 at the default "
         "0.9999, `inf` at 1: no tie decided by fit).",
-        "- FA = wrong labels / labels given; recall = present markers labeled right / present markers (pooled over "
-        "folds weighted by frames). `label CPU s`: `predict` on one core, process time.",
+        "- FA = wrong labels / labels given; recall = present markers labeled right / present markers; pooled: over "
+        "every fold's frames together. `label CPU s`: `predict` on one core, process time.",
         "",
         "## Pooled over folds",
         "",
         f"FA against recall, one point per target: `{out.with_suffix('.png').name}`.",
         "",
-        markdown_table(pd.DataFrame(pooled), digits=3),
+        markdown_table(pooled.assign(target=pooled["target"].map("{:g}".format)), digits=3),
         "",
         "## Per fold",
         "",
-        markdown_table(scores, digits=3),
+        markdown_table(scores.assign(target=scores["target"].map("{:g}".format)), digits=3),
         "",
     ]
     out.with_suffix(".md").write_text("\n".join(lines))

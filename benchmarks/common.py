@@ -36,6 +36,13 @@ def machine() -> str:
     return f"{cpu_model()}, {os.cpu_count()} cores"
 
 
+def report_head(title, started, load_before, seconds, command) -> list:
+    """A report's first lines: its title; machine, start, load before and after, minutes, command; "Protocol"."""
+    run = (f"{machine()}. {started:%Y-%m-%d %H:%M}, load average before/after {load_before} / {load_average()}, "
+           f"{seconds / 60:.1f} min: `{command}`")
+    return [f"# {title}", "", run, "", "## Protocol", ""]
+
+
 def markdown_table(frame: pd.DataFrame, digits: int = 2, index: bool = False) -> str:
     """A DataFrame as a Markdown table (pandas' ``to_markdown`` needs tabulate, not a dependency)."""
     frame = frame.reset_index() if index else frame
