@@ -34,6 +34,11 @@ second search of the markers it leaves open, with every interval
 :class:`~sklearn_mocap.solver.CompletionSolver`; on in a model ``train`` saves):
 fewer labels.
 ``--relaxed-search`` turns it on for a model saved before it existed.
+``--target-hit-rate`` (``label``, ``evaluate``) sets the model's
+``target_hit_rate`` for this labeling: how clearly the completion pass
+must win a tie (:func:`~sklearn_mocap.labeler.tie_break_scale`; its
+partial solvers were chosen when ``train`` ran). Higher: fewer labels,
+fewer wrong ones.
 
 A ``.joblib`` model file is code: loading it runs whatever it holds, so use
 one only from someone you trust (``.skops`` files load without running code).
@@ -76,6 +81,8 @@ _FORWARD_FALLBACK_HELP = (
     "model trained now; for label and evaluate it sets the saved model's pass without refitting "
     "(default: as saved)"
 )
+_LABEL_TARGET_HELP = ("the model's target hit rate for this labeling (default: the one it was trained with): how "
+                      "clearly the completion pass must win a tie; higher, fewer and surer labels")
 _RELAXED_SEARCH_HELP = (
     "search the markers the completion pass leaves open once more, with every interval 3 %% wider and one "
     "check allowed to miss by a tenth of its width (CompletionSolver(relaxed_margin=..., "
@@ -183,13 +190,14 @@ def _people(paths, group_by):
     return people
 
 
-def _load_labeler(path, forward_fallback=None, completion_mode=None, relaxed_search=None):
+def _load_labeler(path, forward_fallback=None, completion_mode=None, relaxed_search=None, target_hit_rate=None):
     """The fitted labeler saved at ``path``, with its labeling-time settings changed where they are not ``None``.
 
     ``forward_fallback`` sets its completion pass's fallback,
     ``completion_mode`` the labeler's ``completion_mode``,
     ``relaxed_search`` whether the pass runs its relaxed search (on: the
-    model's own margins, or the labeler's defaults for a model without them).
+    model's own margins, or the labeler's defaults for a model without them),
+    ``target_hit_rate`` the labeler's (read when labeling by the pass's tie breaks).
     """
     from .io import load_model
     from .labeler import _COMPLETION_RELAXED_MARGIN, _COMPLETION_RELAXED_OUTLIER_MARGIN, MarkerLabeler
@@ -214,6 +222,10 @@ def _load_labeler(path, forward_fallback=None, completion_mode=None, relaxed_sea
         solver.set_params(relaxed_margin=margin, relaxed_outlier_margin=outlier)
     if completion_mode is not None:
         labeler.set_params(completion_mode=completion_mode)
+    if target_hit_rate is not None:
+        if not 0 <= target_hit_rate <= 1:
+            raise ValueError(f"--target-hit-rate must be between 0 and 1; got {target_hit_rate}")
+        labeler.set_params(target_hit_rate=target_hit_rate)
     return labeler
 
 
@@ -281,7 +293,8 @@ def _label(args) -> int:
     from .io import write_c3d, write_labeled_c3d, write_table, write_trc
     from .io._capture import _check_output_path
 
-    labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode, args.relaxed_search)
+    labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode, args.relaxed_search,
+                            args.target_hit_rate)
     labeler.set_params(n_jobs=args.n_jobs, verbose=1)
     model = labeler.model_
     out = Path(args.output)
@@ -345,7 +358,8 @@ def _evaluate(args) -> int:
     from .frames import frames_to_markers
     from .simulation import simulate_frames
 
-    labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode, args.relaxed_search)
+    labeler = _load_labeler(args.model, args.forward_fallback, args.completion_mode, args.relaxed_search,
+                            args.target_hit_rate)
     labeler.set_params(n_jobs=args.n_jobs, verbose=1)
     model = labeler.model_
     if not 0 <= args.occlusions < model.n_markers:
@@ -497,6 +511,7 @@ def build_parser() -> argparse.ArgumentParser:
     label.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
     label.add_argument("--completion-mode", choices=_COMPLETION_MODES, help=_COMPLETION_MODE_HELP)
     label.add_argument("--relaxed-search", action=argparse.BooleanOptionalAction, help=_RELAXED_SEARCH_HELP)
+    label.add_argument("--target-hit-rate", type=float, help=_LABEL_TARGET_HELP)
     label.add_argument("--rename-unlabeled", action="store_true",
                        help="C3D from a C3D: name the points that no model marker labels *N, not by the "
                             "lab's names of markers outside the model (LFHD, C7)")
@@ -515,6 +530,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--forward-fallback", action=argparse.BooleanOptionalAction, help=_FORWARD_FALLBACK_HELP)
     evaluate.add_argument("--completion-mode", choices=_COMPLETION_MODES, help=_COMPLETION_MODE_HELP)
     evaluate.add_argument("--relaxed-search", action=argparse.BooleanOptionalAction, help=_RELAXED_SEARCH_HELP)
+    evaluate.add_argument("--target-hit-rate", type=float, help=_LABEL_TARGET_HELP)
     evaluate.add_argument("--n-jobs", type=int, default=_N_CORES, help=_N_JOBS_HELP)
     evaluate.set_defaults(run=_evaluate)
 

@@ -68,3 +68,23 @@ def test_a_stricter_target_leaves_ties_open_that_the_default_decides(real_labele
         np.testing.assert_array_equal(strict_labels[given], default_labels[given])
     # The default target is the completion solver's own margins: the same labels as no scaling at all.
     assert labeler.set_params(target_hit_rate=0.9999)._completion_at_target() is labeler.completion_
+
+
+@pytest.mark.real_data
+def test_evaluate_takes_the_target_for_this_labeling_and_refuses_one_out_of_range(
+    real_labeler_file, gait_mcgill, capsys
+):
+    import re
+    from pathlib import Path
+
+    from sklearn_mocap.cli import main
+
+    static = sorted((Path(gait_mcgill) / STATIC_PERSON / "Static").glob("*.c3d"))[0]
+
+    def recall(*options):
+        assert main(["evaluate", str(real_labeler_file), str(static), "--n-jobs", "1", *options]) == 0
+        return float(re.search(r"FA [0-9.]+%, FO [0-9.]+%, recall ([0-9.]+)%", capsys.readouterr().out).group(1))
+
+    assert recall("--target-hit-rate", "1") < recall()
+    assert main(["evaluate", str(real_labeler_file), str(static), "--target-hit-rate", "2"]) == 1
+    assert "--target-hit-rate must be between 0 and 1" in capsys.readouterr().err
