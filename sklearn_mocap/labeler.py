@@ -232,6 +232,21 @@ def tie_break_scale(target_hit_rate, n_markers):
     factor is the target's log-odds over those of ``_TIE_BREAK_TARGET``: 1 at
     the default target, ``inf`` (no tie decided) at 1, 0 at 0.5 and below.
 
+    Parameters
+    ----------
+    target_hit_rate : float or array-like of shape (n_markers,)
+        One target for every marker, or one per marker.
+    n_markers : int
+        Markers of the model.
+
+    Returns
+    -------
+    scale : ndarray of shape (n_markers,)
+        What :class:`MarkerLabeler` multiplies each marker's tie-break
+        margins by when it labels.
+
+    Examples
+    --------
     >>> tie_break_scale([0.99, 0.9999, 1.0], 3).round(3).tolist()
     [0.499, 1.0, inf]
     """
