@@ -377,8 +377,9 @@ def test_evaluate_on_zero_frames_says_there_is_nothing_to_evaluate(models, tmp_p
     empty = tmp_path / "empty.csv"
     empty.write_text("frame,point,x,y,z,label,label_index\n")
     assert main(["evaluate", str(models["skops"]), str(empty)]) == 1
-    err = capsys.readouterr().err
-    assert "nothing to evaluate" in err and "100" not in err
+    # No rate printed (the path may hold any number: the temporary folder's counter reached 100 once).
+    err = capsys.readouterr().err.replace(str(empty), "<file>")
+    assert "nothing to evaluate" in err and "100" not in err and "%" not in err
 
 
 def test_evaluate_without_any_marker_present_gives_no_recall(models, tmp_path, capsys):

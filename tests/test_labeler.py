@@ -318,7 +318,8 @@ def test_completion_on_real_people_not_trained_on(gait_mcgill, fitted_labeler_sm
 
     data = load_gait(gait_mcgill, trial_types=("Straight",), subjects=["HC044A", "HC050A"])
     test = np.arange(len(data.frames))[::3]
-    labeler = fitted_labeler_small
+    # At the default target: the tie breaks' own margins (the fixture's 0.99, chosen for its ensemble, halves them).
+    labeler = fitted_labeler_small.set_params(target_hit_rate=0.9999)
     raw, raw_truth = [data.frames[i] for i in test], [data.labels[i] for i in test]
     arrays = data.marker_arrays[test]
     complete = ~np.isnan(arrays[:, :, 0]).any(axis=1)
