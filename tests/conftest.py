@@ -1,3 +1,4 @@
+import contextlib
 import hashlib
 import os
 from itertools import chain
@@ -42,6 +43,19 @@ settings.register_profile("sklearn-mocap", deadline=None, max_examples=50)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "sklearn-mocap"))
 
 
+def pytest_collection_modifyitems(config, items):
+    """Keep each file's tests on one pytest-xdist worker, unless a test names its own ``xdist_group``.
+
+    Run with ``--dist loadgroup`` (pyproject.toml's addopts), a worker builds a
+    file's module fixtures once and runs the tests that read them; a file
+    with two costly fixtures puts the tests of each in a group of their own
+    (``pytest.mark.xdist_group``), so that the two workers share the file.
+    """
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
+
+
 def _captures_or_skip(name, path, env_var):
     """``path`` of the ``name`` captures; skips the test where it is ``None`` (fails under CI's requirement)."""
     if path is None:
@@ -68,6 +82,50 @@ def gait_gea():
 # A fit is the slow part of most tests. A test that only reads a fitted model takes it from a
 # fixture below (fitted once per session) instead of fitting its own; a test that changes the
 # model's parameters takes a fresh copy (``fitted_labeler_small`` loads one per test).
+#
+# The suite runs on pytest-xdist workers (``-n`` in pyproject.toml's addopts): a session
+# fixture is per worker, so the fits below go through ``_built_once``, which fits in the first
+# worker that asks and lets the others load the saved file.
+
+
+@contextlib.contextmanager
+def _exclusive(lock_path):
+    """Hold an exclusive lock on ``lock_path`` (POSIX ``flock``; no lock where there is none)."""
+    try:
+        import fcntl
+    except ImportError:  # Windows: each worker builds in its own folder (see _built_once)
+        yield
+        return
+    with open(lock_path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _built_once(tmp_path_factory, name, build):
+    """The file ``name`` that ``build(path)`` writes, built once per test run, however many xdist workers.
+
+    Every worker's temporary folder lies in one folder of the run; the first
+    worker to ask builds the file there under a lock, the others wait for it
+    and read it. Single-process runs build it in their own temporary folder.
+    """
+    root = tmp_path_factory.getbasetemp()
+    shared = os.environ.get("PYTEST_XDIST_WORKER") is not None
+    try:
+        import fcntl  # noqa: F401
+    except ImportError:
+        shared = False
+    if shared:
+        root = root.parent
+    path = root / name
+    with _exclusive(root / f"{name}.lock"):
+        if not path.exists():
+            partial = root / f"{name}.partial{path.suffix}"
+            build(partial)
+            partial.replace(path)
+    return path
 
 #: The five people whose straight walk (one trial each) trains ``real_labeler_file``.
 REAL_TRAIN_PEOPLE = ("HC030A", "HC031A", "HC032A", "HC036A", "HC038A")
@@ -92,12 +150,13 @@ def real_labeler_file(gait_mcgill, tmp_path_factory):
     """
     from sklearn_mocap.cli import main
 
-    model = tmp_path_factory.mktemp("real-labeler") / "model.joblib"
-    trials = [str(straight_walk(gait_mcgill, p)) for p in REAL_TRAIN_PEOPLE]
-    code = main(["train", *trials, "-o", str(model), "--max-candidates", "2", "--max-solver-size", "2",
-                 "--target-hit-rate", "0.99", "--n-jobs", "2"])
-    assert code == 0 and model.is_file()
-    return model
+    def train(model):
+        trials = [str(straight_walk(gait_mcgill, p)) for p in REAL_TRAIN_PEOPLE]
+        code = main(["train", *trials, "-o", str(model), "--max-candidates", "2", "--max-solver-size", "2",
+                     "--target-hit-rate", "0.99", "--n-jobs", "2"])
+        assert code == 0 and model.is_file()
+
+    return _built_once(tmp_path_factory, "real-labeler.joblib", train)
 
 
 @pytest.fixture
@@ -133,7 +192,7 @@ def light_labeler(**params):
 
 
 @pytest.fixture(scope="session")
-def synthetic_labeler(synthetic_people):
+def synthetic_labeler(synthetic_people, tmp_path_factory):
     """``light_labeler()`` fitted on every ``synthetic_people`` person but the last, once per session.
 
     Shared by every test that only reads a small fitted synthetic labeler
@@ -141,9 +200,14 @@ def synthetic_labeler(synthetic_people):
     sets a parameter does so on a copy (``copy.copy(labeler).set_params(...)``)
     or sets it back.
     """
+    import joblib
     import numpy as np
 
-    people = synthetic_people
-    train = np.flatnonzero(np.asarray(people.groups) != people.subjects[-1])
-    return light_labeler(n_jobs=1).fit([people.frames[i] for i in train], [people.labels[i] for i in train],
-                                       groups=np.asarray(people.groups)[train])
+    def fit(path):
+        people = synthetic_people
+        train = np.flatnonzero(np.asarray(people.groups) != people.subjects[-1])
+        labeler = light_labeler(n_jobs=1).fit([people.frames[i] for i in train], [people.labels[i] for i in train],
+                                              groups=np.asarray(people.groups)[train])
+        joblib.dump(labeler, path)
+
+    return joblib.load(_built_once(tmp_path_factory, "synthetic-labeler.joblib", fit))

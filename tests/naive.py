@@ -217,26 +217,27 @@ def complete_frame_naive(cloud, candidates, fixed, kinds, tuples, lower, upper, 
     taken = set(int(p) for p in fixed if p >= 0)
     free = [p for p in range(len(cloud)) if candidates[p] and p not in taken]
     n_fixed = n_markers - len(searched)
-    good = []
+    choices = []
     for choice in product(free + [-1], repeat=len(searched)):
         picked = [p for p in choice if p >= 0]
-        if len(set(picked)) < len(picked) or choice.count(-1) > max_occluded:
-            continue
-        assign = fixed.copy()
-        assign[searched] = choice
-        rows = np.full((1, n_markers, 3), np.nan)
-        rows[0, assign >= 0] = cloud[assign[assign >= 0]]
-        values = evaluate_features_naive(rows, kinds, tuples, axis)[0]
-        evaluable = _needed_present(rows, tuples)[0]
-        with np.errstate(invalid="ignore"):
-            inside = (values >= lower) & (values <= upper)
-            if max_outliers:
-                outlier = ~inside & (values >= outer_lower) & (values <= outer_upper)
-            else:
-                outlier = np.zeros_like(inside)
-        rejected = evaluable & ~inside
-        if not (rejected & ~outlier).any() and rejected.sum() <= max_outliers:
-            good.append(assign)
+        if len(set(picked)) == len(picked) and choice.count(-1) <= max_occluded:
+            choices.append(choice)
+    # Every assignment a row: its markers' points, NaN where it has none (the features see them all at once).
+    assign = np.tile(fixed, (len(choices), 1))
+    assign[:, searched] = np.reshape(choices, (len(choices), len(searched)))
+    rows = np.full((len(choices), n_markers, 3), np.nan)
+    rows[assign >= 0] = cloud[assign[assign >= 0]]
+    values = evaluate_features_naive(rows, kinds, tuples, axis)
+    evaluable = _needed_present(rows, tuples)
+    with np.errstate(invalid="ignore"):
+        inside = (values >= lower) & (values <= upper)
+        if max_outliers:
+            outlier = ~inside & (values >= outer_lower) & (values <= outer_upper)
+        else:
+            outlier = np.zeros_like(inside)
+    rejected = evaluable & ~inside
+    accepted = ~(rejected & ~outlier).any(axis=1) & (rejected.sum(axis=1) <= max_outliers)
+    good = list(assign[accepted])
     counts = [int((a >= 0).sum()) for a in good]
     top = max([c for c in counts if c >= min_markers], default=-1)
     best = [a for a, c in zip(good, counts) if c == top]

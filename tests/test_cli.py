@@ -13,6 +13,7 @@ from sklearn_mocap._warmup import warm_completion_kernels
 from sklearn_mocap.cli import main
 
 
+@pytest.mark.xdist_group("cli-demo")
 def test_demo_fits_labels_and_prints_the_table_with_the_kernels_its_warmup_compiled(capsys):
     """The demo fits, labels and prints its table; its second process compiles the kernels it calls.
 

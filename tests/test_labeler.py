@@ -212,6 +212,7 @@ def light_third(people, split):
     return frames, labels, groups[train[::3]], _light(n_jobs=1).fit(frames, labels, groups=groups[train[::3]])
 
 
+@pytest.mark.xdist_group("labeler-light-third")
 def test_n_jobs_does_not_change_the_result(light_third, held_out, monkeypatch):
     frames, _ = held_out
     fit_frames, fit_labels, fit_groups, one = light_third
@@ -227,6 +228,7 @@ def test_n_jobs_does_not_change_the_result(light_third, held_out, monkeypatch):
     assert two.completion_.n_jobs == 2 and one.completion_.n_jobs == 1
 
 
+@pytest.mark.xdist_group("labeler-cross-validation")
 def test_cross_validation_and_grid_search_by_person(people):
     # Every sixth frame and small searches: composition is the point here.
     frames, labels, groups = people.frames[::6], people.labels[::6], np.asarray(people.groups)[::6]
@@ -271,6 +273,7 @@ def test_labeling_spreads_over_a_dask_cluster(fitted, held_out, predicted, monke
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.xdist_group("labeler-light-third")
 def test_clutter_negatives_use_the_training_frames_other_points(people, split, light_third):
     """Points labeled -1 in the training frames teach the completion solver, unless switched off."""
     train, test, groups = split
@@ -305,6 +308,7 @@ def test_completion_solver_accepts_every_training_person(fitted, people, split):
     assert rates.shape == (15,) and np.all((rates[np.isfinite(rates)] >= 0) & (rates[np.isfinite(rates)] <= 1))
 
 
+@pytest.mark.xdist_group("labeler-real-people")
 @pytest.mark.real_data
 def test_completion_on_real_people_not_trained_on(gait_mcgill, fitted_labeler_small):
     """Raw clouds and 4-occlusion frames of two real people the fit never saw.
