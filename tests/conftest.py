@@ -43,6 +43,12 @@ settings.register_profile("sklearn-mocap", deadline=None, max_examples=50)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "sklearn-mocap"))
 
 
+#: The files of the longest-running tests, run first (in this order) so that the workers finish together.
+#: The first two fit the session's labelers, which tests of other files wait for.
+_LONGEST_FIRST = ("tests/test_cli.py", "tests/test_bounds.py", "tests/test_docs.py", "tests/test_labeler.py",
+                  "tests/test_solver.py", "tests/test_peers.py")
+
+
 def pytest_collection_modifyitems(config, items):
     """Keep each file's tests on one pytest-xdist worker, unless a test names its own ``xdist_group``.
 
@@ -50,10 +56,13 @@ def pytest_collection_modifyitems(config, items):
     file's module fixtures once and runs the tests that read them; a file
     with two costly fixtures puts the tests of each in a group of their own
     (``pytest.mark.xdist_group``), so that the two workers share the file.
+    The files of ``_LONGEST_FIRST`` go first; the order within a file is kept.
     """
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
+    rank = {name: i for i, name in enumerate(_LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))
 
 
 def _captures_or_skip(name, path, env_var):
