@@ -10,6 +10,11 @@ from hypothesis import settings
 import sklearn_mocap._kernels
 from sklearn_mocap.datasets import GAIT_GEA_ENV, GAIT_MCGILL_ENV, gait_gea_path, gait_mcgill_path
 
+try:
+    import fcntl
+except ImportError:  # Windows: no file locks, each pytest-xdist worker fits its own session labelers
+    fcntl = None
+
 
 def _drop_stale_kernel_caches():
     """Delete numba's cached kernels of ``sklearn_mocap/_kernels`` once any of its sources changed.
@@ -43,12 +48,6 @@ settings.register_profile("sklearn-mocap", deadline=None, max_examples=50)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "sklearn-mocap"))
 
 
-#: The files of the longest-running tests, run first (in this order) so that the workers finish together.
-#: The first two fit the session's labelers, which tests of other files wait for.
-_LONGEST_FIRST = ("tests/test_cli.py", "tests/test_bounds.py", "tests/test_docs.py", "tests/test_labeler.py",
-                  "tests/test_solver.py", "tests/test_peers.py")
-
-
 def pytest_collection_modifyitems(config, items):
     """Keep each file's tests on one pytest-xdist worker, unless a test names its own ``xdist_group``.
 
@@ -56,13 +55,10 @@ def pytest_collection_modifyitems(config, items):
     file's module fixtures once and runs the tests that read them; a file
     with two costly fixtures puts the tests of each in a group of their own
     (``pytest.mark.xdist_group``), so that the two workers share the file.
-    The files of ``_LONGEST_FIRST`` go first; the order within a file is kept.
     """
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
-    rank = {name: i for i, name in enumerate(_LONGEST_FIRST)}
-    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))
 
 
 def _captures_or_skip(name, path, env_var):
@@ -92,19 +88,14 @@ def gait_gea():
 # fixture below (fitted once per session) instead of fitting its own; a test that changes the
 # model's parameters takes a fresh copy (``fitted_labeler_small`` loads one per test).
 #
-# The suite runs on pytest-xdist workers (``-n`` in pyproject.toml's addopts): a session
-# fixture is per worker, so the fits below go through ``_built_once``, which fits in the first
-# worker that asks and lets the others load the saved file.
+# The suite runs on two pytest-xdist workers (``-n 2`` in pyproject.toml's addopts; ``-n 0``
+# runs it in one process): a session fixture is per worker, so the fits below go through
+# ``_built_once``, which fits in the first worker that asks and lets the others load the file.
 
 
 @contextlib.contextmanager
 def _exclusive(lock_path):
-    """Hold an exclusive lock on ``lock_path`` (POSIX ``flock``; no lock where there is none)."""
-    try:
-        import fcntl
-    except ImportError:  # Windows: each worker builds in its own folder (see _built_once)
-        yield
-        return
+    """Hold an exclusive lock on ``lock_path`` while the block runs (POSIX ``flock``)."""
     with open(lock_path, "a") as handle:
         fcntl.flock(handle, fcntl.LOCK_EX)
         try:
@@ -118,23 +109,21 @@ def _built_once(tmp_path_factory, name, build):
 
     Every worker's temporary folder lies in one folder of the run; the first
     worker to ask builds the file there under a lock, the others wait for it
-    and read it. Single-process runs build it in their own temporary folder.
+    and read it. A single process, or a worker without ``fcntl`` (Windows),
+    builds it in its own temporary folder.
     """
     root = tmp_path_factory.getbasetemp()
-    shared = os.environ.get("PYTEST_XDIST_WORKER") is not None
-    try:
-        import fcntl  # noqa: F401
-    except ImportError:
-        shared = False
+    shared = fcntl is not None and os.environ.get("PYTEST_XDIST_WORKER") is not None
     if shared:
         root = root.parent
     path = root / name
-    with _exclusive(root / f"{name}.lock"):
+    with _exclusive(root / f"{name}.lock") if shared else contextlib.nullcontext():
         if not path.exists():
             partial = root / f"{name}.partial{path.suffix}"
             build(partial)
             partial.replace(path)
     return path
+
 
 #: The five people whose straight walk (one trial each) trains ``real_labeler_file``.
 REAL_TRAIN_PEOPLE = ("HC030A", "HC031A", "HC032A", "HC036A", "HC038A")
