@@ -30,6 +30,7 @@ from sklearn.utils.validation import check_is_fitted
 from ._bounds import body_radius, prune_frames, restore_labels
 from .ensemble import GeneticSearch, GreedyBottomUp, GreedyTopDown, PartialSolverEnsembleSearch
 from .ensemble._integration import resolve_proposals
+from .ensemble._search import per_marker_targets
 from .ensemble._strategies import STRATEGIES
 from .frames import check_frames, check_labels, frames_to_csr, frames_to_markers
 from .markers import MarkerModel, get_marker_model
@@ -250,10 +251,7 @@ def tie_break_scale(target_hit_rate, n_markers):
     >>> tie_break_scale([0.99, 0.9999, 1.0], 3).round(3).tolist()
     [0.499, 1.0, inf]
     """
-    targets = np.asarray(target_hit_rate, dtype=float)
-    if targets.size not in (1, n_markers):
-        raise ValueError(f"target_hit_rate has {targets.size} values; the marker model has {n_markers} markers.")
-    targets = np.broadcast_to(targets.ravel(), (n_markers,))
+    targets = per_marker_targets(target_hit_rate, n_markers)
     with np.errstate(divide="ignore"):
         log_odds = np.log(targets) - np.log1p(-targets)
     return np.clip(log_odds / np.log(_TIE_BREAK_TARGET / (1 - _TIE_BREAK_TARGET)), 0.0, np.inf)
@@ -586,7 +584,7 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
         """
         completion = self.completion_
         scale = tie_break_scale(self.target_hit_rate, self.model_.n_markers)
-        if completion is None or np.all(scale == 1.0) or not hasattr(completion, "occlusion_tie_break_margin"):
+        if completion is None or np.all(scale == 1.0):
             return completion
         # A shallow copy: the fitted solver is shared, not changed.
         scaled = copy.copy(completion)

@@ -69,6 +69,21 @@ def _evaluate_subset(evidence, template, solver_params, subset, seed, mining, va
     return result, solver, time.perf_counter() - start
 
 
+def per_marker_targets(target_hit_rate, n_markers):
+    """``target_hit_rate`` (one number, or one per marker) as ``n_markers`` floats in [0, 1]; a clear error otherwise."""
+    targets = np.asarray(target_hit_rate, dtype=np.float64)
+    if targets.ndim == 0:
+        targets = np.full(n_markers, float(targets))
+    if targets.shape != (n_markers,):
+        raise ValueError(
+            f"target_hit_rate has {targets.size} values; the marker model has {n_markers} markers (give one "
+            f"number or one per marker); got shape {targets.shape}."
+        )
+    if np.any((targets < 0) | (targets > 1)):
+        raise ValueError("target_hit_rate must lie in [0, 1].")
+    return targets
+
+
 class PartialSolverEnsembleSearch(BaseEstimator):
     """Search for an ensemble of partial solvers that covers the marker model (paper Sec. 4).
 
@@ -213,16 +228,7 @@ class PartialSolverEnsembleSearch(BaseEstimator):
         self.verbose = verbose
 
     def _targets(self, n_markers):
-        targets = np.asarray(self.target_hit_rate, dtype=np.float64)
-        if targets.ndim == 0:
-            targets = np.full(n_markers, float(targets))
-        if targets.shape != (n_markers,):
-            raise ValueError(
-                f"target_hit_rate must be one number or one per marker ({n_markers}); got shape {targets.shape}."
-            )
-        if np.any((targets < 0) | (targets > 1)):
-            raise ValueError("target_hit_rate must lie in [0, 1].")
-        return targets
+        return per_marker_targets(self.target_hit_rate, n_markers)
 
     def _strategy(self):
         if isinstance(self.strategy, str):
