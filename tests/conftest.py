@@ -174,7 +174,11 @@ def synthetic_people():
 
 
 def light_labeler(**params):
-    """A ``MarkerLabeler`` with small search and mining budgets: seconds to fit, the completion pass labels."""
+    """A ``MarkerLabeler`` with small search and mining budgets: seconds to fit, the completion pass labels.
+
+    Its completion solver's search orders are not climbed (``n_climb_passes=0``):
+    the climb would cost most of the fit and change no label.
+    """
     from sklearn_mocap import MarkerLabeler
     from sklearn_mocap.ensemble import GreedyBottomUp
     from sklearn_mocap.solver import PartialSolver
@@ -183,7 +187,8 @@ def light_labeler(**params):
         target_hit_rate=0.9,
         strategy=GreedyBottomUp(max_candidates=6),
         max_solver_size=4,
-        completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=150, n_mining_rounds=1),
+        completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=150, n_mining_rounds=1,
+                                        n_climb_passes=0),
         random_state=0,
     )
     return MarkerLabeler(**{**defaults, **params})

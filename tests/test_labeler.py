@@ -30,7 +30,8 @@ def _quick(**params):
     larger = dict(
         strategy=GreedyBottomUp(max_candidates=12),
         max_solver_size=5,
-        completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=300, n_mining_rounds=2),
+        completion_solver=PartialSolver(max_occluded=15, n_occlusions=4, n_mining_frames=300, n_mining_rounds=2,
+                                        n_climb_passes=0),
     )
     return light_labeler(**{**larger, **params})
 

@@ -272,16 +272,20 @@ def occlusion_solver(people, split):
 
 
 def test_climbed_search_orders_only_change_speed(occlusion_solver, people, split):
-    """Occluded, complete and cluttered frames, alone and mixed in a batch, get the labels of ``order_``."""
-    import copy
+    """Occluded, complete and cluttered frames, alone and mixed in a batch, get the labels of ``order_``.
 
+    ``n_climb_passes=0`` fits the same solver without the climb: it searches in ``order_``.
+    """
     solver = occlusion_solver
     for order in (solver.sparse_order_, solver.dense_order_):
         assert sorted(order.tolist()) == list(range(15))
     assert not np.array_equal(solver.sparse_order_, solver.order_)  # else this test shows nothing
-    plain = copy.deepcopy(solver)
-    plain.sparse_order_ = plain.dense_order_ = None
-    _, test = split
+    train, test = split
+    plain = clone(solver).set_params(n_climb_passes=0).fit(people.marker_arrays[train])
+    assert plain.sparse_order_ is None and plain.dense_order_ is None
+    # The climb runs last: everything fitted before it is the same.
+    np.testing.assert_array_equal(plain.order_, solver.order_)
+    np.testing.assert_array_equal(plain.verifier_.selected_features_, solver.verifier_.selected_features_)
     arrays = people.marker_arrays[test][::10]
     occluded, truth = markers_to_frames(occlude(arrays, 3, random_state=1), random_state=2)
     complete, _ = markers_to_frames(arrays, random_state=3)
@@ -566,7 +570,8 @@ def test_scale_augmentation_accepts_a_person_of_another_size():
         frames, truth = markers_to_frames(centre + factor * (held - centre), random_state=1)
         return _exactly_right(solver.complete(frames), truth).mean()
 
-    plain = PartialSolver(verifier=verifier, max_occluded=15, n_mining_frames=200, random_state=0)
+    # n_climb_passes=0: the climb changes no label, and these few frames are searched once.
+    plain = PartialSolver(verifier=verifier, max_occluded=15, n_mining_frames=200, n_climb_passes=0, random_state=0)
     plain.fit(arrays, groups=groups)
     scaled = clone(plain).set_params(scale_augmentation=(0.85, 1.15)).fit(arrays, groups=groups)
     for solver in (plain, scaled):
@@ -588,7 +593,8 @@ def test_placement_augmentation_accepts_a_person_whose_leg_markers_sit_higher():
     higher = _placed_copies(held, None, None, np.array([60.0]), segments)[0]
     np.testing.assert_allclose(np.linalg.norm(higher - held, axis=2)[:, segments[:, 0]], 60.0)
     frames, truth = markers_to_frames(higher, random_state=1)
-    plain = PartialSolver(verifier=_verifier(tolerance=0.5), max_occluded=15, n_mining_frames=200, random_state=0)
+    plain = PartialSolver(verifier=_verifier(tolerance=0.5), max_occluded=15, n_mining_frames=200, n_climb_passes=0,
+                          random_state=0)
     plain.fit(arrays, groups=groups)
     placed = clone(plain).set_params(placement_augmentation=(-40, 40)).fit(arrays, groups=groups)
     assert _exactly_right(plain.complete(frames), truth).mean() <= 0.1

@@ -46,6 +46,7 @@ solver = PartialSolver(
     n_occlusions=4,  # occlusions in the frames it mines hard negatives from
     n_mining_frames=200,
     n_mining_rounds=n_mining_rounds,
+    n_climb_passes=0,  # no climb of the search orders: the same labels, for a few frames
     random_state=0,
 )
 solver.fit(data.marker_arrays[~held_out], groups=groups[~held_out])

@@ -54,9 +54,10 @@ labeler = MarkerLabeler(
     target_hit_rate=0.9,
     strategy=GreedyBottomUp(max_candidates=8),
     max_solver_size=4,
-    # The completion pass over all 15 markers, with one round of hard-negative mining and no
-    # augmentation or extra stages (the default has them), so that the example runs quickly.
-    completion_solver=PartialSolver(max_occluded=15, n_mining_rounds=1),
+    # The completion pass over all 15 markers, with one round of hard-negative mining, no
+    # augmentation or extra stages (the default has them) and its search orders not climbed
+    # (the same labels, found with more nodes), so that the example runs quickly.
+    completion_solver=PartialSolver(max_occluded=15, n_mining_rounds=1, n_climb_passes=0),
     random_state=0,
 )
 labeler.fit([data.frames[i] for i in rows], [data.labels[i] for i in rows], groups=groups[rows])

@@ -96,6 +96,7 @@ def _check_subset(subset, model: MarkerModel) -> np.ndarray:
 #: Parameters of PartialSolver newer than its first saved models, with the behaviour those had.
 _PARAMETERS_ADDED_LATER = {
     "scale_augmentation": None, "placement_augmentation": None, "foot_placement_augmentation": None,
+    "n_climb_passes": 2,
 }
 
 #: Parameters of the completion stages that PartialSolver had before they moved to
@@ -112,10 +113,9 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
     Parameters
     ----------
     verifier : GeometricAdaBoostVerifier or None, default=None
-        Template verifier, cloned and fitted on the subset's markers.
-        ``None``: ``GeometricAdaBoostVerifier(feature_kinds='all',
-        tolerance=1.5, target_false_acceptance=1e-4, max_features=600)``,
-        which labels new people's complete frames with the full model.
+        Template verifier, cloned and fitted on the subset's markers. ``None``:
+        ``GeometricAdaBoostVerifier(feature_kinds='all', tolerance=1.5, target_false_acceptance=1e-4,
+        max_features=600)``, which labels new people's complete frames with the full model.
     markers : str, sequence of str or MarkerModel, default='helen-hayes'
         The full marker model (labels returned use its indices).
     subset : sequence of str or int, or None, default=None
@@ -126,8 +126,8 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         Lowest score J an accepted labeling may have; ``1`` is the paper's
         hard rule (any rejecting weak classifier prunes).
     max_solutions, node_budget : int, default=2, 200_000
-        Solutions kept per frame (2 tells one from several), and assignments
-        tried per frame before the frame is given up (no answer).
+        Solutions kept per frame (2 tells one from several), and assignments tried per frame
+        before the frame is given up (no answer).
     scale_augmentation, placement_augmentation, foot_placement_augmentation : array-like or None
         Default None. Also train on copies of every frame (and its clutter):
         scaled about its centroid by each factor, e.g. ``(0.95, 1.05)``
@@ -138,11 +138,9 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         marker moved by up to ``s`` along the foot and vertically (another lab's).
     n_negatives : int, default=4
         Permuted labelings per training frame for the verifier.
-    n_mining_rounds : int, default=3
-        Rounds of hard-negative mining: the wrong labelings the search accepts
-        on training frames join the negatives (permutations are too easy).
-    n_mining_frames : int, default=1500
-        Training frames searched per mining round.
+    n_mining_rounds, n_mining_frames : int, default=3, 1500
+        Rounds of hard-negative mining (the wrong labelings the search accepts on training frames
+        join the negatives: permutations are too easy), and training frames searched per round.
     n_occlusions : int, default=0
         Mining frames lose 0 to ``n_occlusions`` markers: what a search accepts with one missing.
     n_mining_ghosts : int, default=3
@@ -151,7 +149,11 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         Markers :meth:`predict` may declare occluded. ``0`` is the paper's
         solver (every marker gets a point or the frame no answer); above 0,
         :meth:`predict` is :meth:`complete`, mining also runs that search on
-        occluded frames, and :meth:`fit` climbs its orders.
+        occluded frames, and :meth:`fit` climbs its orders in ``n_climb_passes``
+        passes (:func:`~sklearn_mocap.solver.climb_completion_order`).
+    n_climb_passes : int, default=2
+        ``0`` keeps ``order_``: the same labels, found with more nodes (for a
+        fit that labels few frames); more passes did not make new frames cheaper.
     random_state : int, RandomState instance or None, default=None
     n_jobs : int or None, default=None
         Threads for the search over frames; results do not depend on it.
@@ -162,14 +164,12 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         The full model, and the indices of the solver's markers in it.
     verifier_ : GeometricAdaBoostVerifier
     order_, close_ptr_, close_idx_, anchors_ : ndarray
-        The strict search's marker order, the checks closing at each depth
-        in their order, and each depth's windowing feature or ``-1`` (see
-        :func:`~sklearn_mocap.solver.fit_search_order`).
+        The strict search's marker order, the checks closing at each depth in their order, and
+        each depth's windowing feature or ``-1`` (see :func:`~sklearn_mocap.solver.fit_search_order`).
     sparse_order_, dense_order_ : ndarray of shape (n_subset,) or None
-        The occlusion-tolerant search's orders for frames with fewer free
-        points than markers and for the others (see
-        :func:`~sklearn_mocap.solver.climb_completion_order`); ``None``
-        with ``max_occluded=0``.
+        The occlusion-tolerant search's orders for frames with fewer free points than
+        markers and for the others (see :func:`~sklearn_mocap.solver.climb_completion_order`);
+        ``None`` with ``max_occluded=0`` or ``n_climb_passes=0``.
     check_mean_, check_std_ : ndarray of shape (n_checks,) or None
         Each check's moments over the training frames (the occlusion tie break's).
     n_mined_negatives_ : int
@@ -207,6 +207,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         "n_occlusions": [Interval(numbers.Integral, 0, None, closed="left")],
         "n_mining_ghosts": [Interval(numbers.Integral, 0, None, closed="left")],
         "max_occluded": [Interval(numbers.Integral, 0, None, closed="left")],
+        "n_climb_passes": [Interval(numbers.Integral, 0, None, closed="left")],
         "random_state": ["random_state"],
         "n_jobs": [None, numbers.Integral],
     }
@@ -229,6 +230,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         n_occlusions=0,
         n_mining_ghosts=3,
         max_occluded=0,
+        n_climb_passes=2,
         random_state=None,
         n_jobs=None,
     ):
@@ -248,6 +250,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         self.n_occlusions = n_occlusions
         self.n_mining_ghosts = n_mining_ghosts
         self.max_occluded = max_occluded
+        self.n_climb_passes = n_climb_passes
         self.random_state = random_state
         self.n_jobs = n_jobs
 
@@ -355,7 +358,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
                 v.feature_markers_, v.vertical_axis_,
             )
         progress(f"{self.n_mined_negatives_} hard negatives mined", tic)
-        if self.max_occluded > 0 and climb_orders:
+        if self.max_occluded > 0 and climb_orders and self.n_climb_passes > 0:
             progress("climbing the search orders of sparse and dense frames", tic)
             # Last, so that the draws of everything above stay what they were without it.
             self._climb_completion_orders(given[0], given[2], rng)
@@ -384,7 +387,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
                 tic = time.perf_counter()
                 orders.append(climb_completion_order(
                     self.verifier_, points, offsets, self.order_, self.close_idx_, max_occluded=self.max_occluded,
-                    max_nodes=max_nodes,
+                    n_passes=self.n_climb_passes, max_nodes=max_nodes,
                 ))
                 progress(f"search order of {kind} frames climbed", tic)
         self.sparse_order_, self.dense_order_ = orders
