@@ -363,8 +363,7 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
     >>> from sklearn_mocap.solver import PartialSolver
     >>> data = make_synthetic_gait(n_people=3, n_frames_per_person=100, random_state=0)
     >>> labeler = MarkerLabeler(target_hit_rate=0.9, strategy=GreedyBottomUp(max_candidates=4), max_solver_size=3,
-    ...                         completion_solver=PartialSolver(max_occluded=15, n_mining_rounds=1, n_climb_passes=0),
-    ...                         random_state=0)
+    ...                         completion_solver=PartialSolver(max_occluded=15, n_climb_passes=0), random_state=0)
     >>> labeler = labeler.fit(data.frames, data.labels, groups=data.groups)
     >>> labeler.transform(data.frames[:2]).shape, labeler.get_feature_names_out()[:3].tolist()
     ((2, 45), ['LASI_x', 'LASI_y', 'LASI_z'])

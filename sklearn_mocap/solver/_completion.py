@@ -119,8 +119,7 @@ class CompletionSolver(ParametersAddedLaterMixin, BaseEstimator):
     >>> from sklearn_mocap.datasets import make_synthetic_gait
     >>> from sklearn_mocap.solver import CompletionSolver, PartialSolver
     >>> data = make_synthetic_gait(n_people=3, n_frames_per_person=200, random_state=0)
-    >>> solver = PartialSolver(max_occluded=4, n_occlusions=4, n_mining_frames=300, n_mining_rounds=1,
-    ...                        n_climb_passes=0, random_state=0)  # labels one frame: no climb
+    >>> solver = PartialSolver(max_occluded=4, n_occlusions=4, n_mining_frames=300, n_climb_passes=0, random_state=0)
     >>> completion = CompletionSolver(solver, relaxed_margin=0.03).fit(data.marker_arrays)
     >>> frame = data.frames[0][np.asarray(data.labels[0]) != 3]  # LTHI occluded
     >>> labels = completion.predict([frame])[0]
