@@ -43,6 +43,26 @@ def _drop_stale_kernel_caches():
 
 _drop_stale_kernel_caches()
 
+
+def _limit_native_threads_per_worker():
+    """One pytest-xdist worker's share of the cores for OpenMP and BLAS, as scikit-learn's own conftest does.
+
+    Each worker would otherwise start a thread per core in every OpenMP or
+    BLAS call (scikit-learn's k-means in the peers' fixtures, scipy):
+    with two workers on two cores, their spinning threads wait for each other
+    and a call of a few seconds takes minutes. numba's threads are the
+    package's ``n_jobs``, not limited here.
+    """
+    workers = os.environ.get("PYTEST_XDIST_WORKER_COUNT")
+    if workers is not None:
+        from joblib import cpu_count
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(max(cpu_count() // int(workers), 1))
+
+
+_limit_native_threads_per_worker()
+
 # The first call of a numba kernel compiles it: no per-example deadline.
 settings.register_profile("sklearn-mocap", deadline=None, max_examples=50)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "sklearn-mocap"))
