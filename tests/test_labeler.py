@@ -6,6 +6,7 @@ import joblib
 import numpy as np
 import pandas as pd
 import pytest
+import sklearn
 from sklearn.base import clone
 from sklearn.frozen import FrozenEstimator
 from sklearn.impute import SimpleImputer
@@ -239,10 +240,16 @@ def test_cross_validation_and_grid_search_by_person(people):
     assert f_score.shape == (2,) and ((f_score > 0.3) & (f_score <= 1)).all()
     assert (fa <= 0).all() and (fa > -0.2).all()  # a negated loss, as sklearn's scorers want
     assert cross_val_score(_light(complete=False), frames, labels, groups=groups, cv=GroupKFold(n_splits=2)).shape == (2,)
-    search = GridSearchCV(_light(complete=False), {"target_hit_rate": [0.9, 0.99]}, cv=GroupKFold(n_splits=2))
-    search.fit(frames, labels, groups=groups)
+    # With metadata routing the persons reach every fit, not only the splitter (docs/user_guide/cross_validation.rst).
+    with sklearn.config_context(enable_metadata_routing=True):
+        labeler = _light(complete=False).set_fit_request(groups=True)
+        search = GridSearchCV(labeler, {"target_hit_rate": [0.9, 0.99]}, cv=GroupKFold(n_splits=2))
+        search.fit(frames, labels, groups=groups)
     assert search.best_params_["target_hit_rate"] in (0.9, 0.99)
-    assert len(search.best_estimator_.predict(frames[:2])) == 2
+    best = search.best_estimator_
+    assert len(best.predict(frames[:2])) == 2
+    # Its hit rates were measured on people its verifiers never saw: the fit had the groups.
+    assert not set(groups[best.ensemble_.fit_index_]) & set(groups[best.ensemble_.validation_index_])
 
 
 def test_pipelines_from_clouds(fitted, people, split):
