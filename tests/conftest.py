@@ -50,7 +50,7 @@ def _limit_native_threads_per_worker():
     Each worker would otherwise start a thread per core in every OpenMP or
     BLAS call (scikit-learn's k-means in the peers' fixtures, scipy):
     with two workers on two cores, their spinning threads wait for each other
-    and a call of a few seconds takes minutes. numba's threads are the
+    and such a call takes many times as long. numba's threads are the
     package's ``n_jobs``, not limited here.
     """
     workers = os.environ.get("PYTEST_XDIST_WORKER_COUNT")
