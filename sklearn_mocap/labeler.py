@@ -210,17 +210,14 @@ def _merge(offsets, ensemble_labels, completion_labels, n_markers):
     return labels
 
 
-def _fit_completion(solver, arrays, groups, clutter, climb_orders=True, verbose=0, who="CompletionSolver"):
+def _fit_completion(solver, arrays, groups, clutter, verbose=0, who="CompletionSolver"):
     """``solver`` fitted on one training set (a helper that ``Parallel`` can send to a worker).
 
     With ``verbose``, its stages print their progress lines named ``who``
     (in the worker, which writes to the same terminal).
     """
     with progress_context(verbose, who):
-        if climb_orders:
-            return solver.fit(arrays, groups=groups, clutter=clutter)
-        solver._validate_params()
-        return solver._fit(arrays, groups, clutter, climb_orders=False)
+        return solver.fit(arrays, groups=groups, clutter=clutter)
 
 
 def tie_break_scale(target_hit_rate, n_markers):
@@ -500,10 +497,10 @@ class MarkerLabeler(VersionStampMixin, ParametersAddedLaterMixin, TransformerMix
             inner_jobs = self.n_jobs if n_workers == 1 else 1
             # The twin labels the validation frames once: its search orders are not climbed
             # (the climb only speeds the search up, and it costs more than it saves on one pass).
+            twin_template = clone(template).set_params(solver__n_climb_passes=0)
             self.completion_, twin = Parallel(n_jobs=n_workers)(
-                delayed(_fit_completion)(clone(template).set_params(n_jobs=inner_jobs), *training, climb,
-                                         self.verbose, who)
-                for training, climb, who in zip(training_sets, (True, False), ("CompletionSolver", "twin"))
+                delayed(_fit_completion)(clone(each).set_params(n_jobs=inner_jobs), *training, self.verbose, who)
+                for training, each, who in zip(training_sets, (template, twin_template), ("CompletionSolver", "twin"))
             )
             if self.verbose:
                 print(f"[MarkerLabeler] completion solver fitted ({time.perf_counter() - tic:.0f} s so far); "

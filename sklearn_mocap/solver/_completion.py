@@ -198,15 +198,10 @@ class CompletionSolver(ParametersAddedLaterMixin, BaseEstimator):
         -------
         self : CompletionSolver
         """
-        return self._fit(X, groups, clutter)
-
-    def _fit(self, X, groups, clutter, climb_orders=True):
-        """:meth:`fit`; ``climb_orders=False`` leaves the search in ``order_`` (see :meth:`PartialSolver._fit`)."""
         template = _default_solver() if self.solver is None else self.solver
         solver = clone(template).set_params(n_jobs=self.n_jobs)
-        solver._validate_params()
         # Its stages print where a caller's verbose opened a progress context (MarkerLabeler.fit's).
-        return self._set_solver(solver._fit(X, groups, clutter, climb_orders=climb_orders))
+        return self._set_solver(solver.fit(X, groups=groups, clutter=clutter))
 
     def _search_budget(self):
         """Nodes the first search tries per frame: ``node_budget``, or the solver's."""

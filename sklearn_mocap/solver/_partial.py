@@ -282,14 +282,6 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
         -------
         self : PartialSolver
         """
-        return self._fit(X, groups, clutter)
-
-    def _fit(self, X, groups, clutter, climb_orders=True):
-        """:meth:`fit`; ``climb_orders=False`` leaves the search in ``order_`` (same labels, slower search).
-
-        For a solver that searches a few frames once (the labeler's twin that
-        measures the completion pass): the climb costs more than it saves.
-        """
         self.model_ = get_marker_model(self.markers, self.vertical_axis)
         marker_arrays = check_marker_arrays(X, self.model_.n_markers)
         self.subset_ = _check_subset(self.subset, self.model_)
@@ -358,7 +350,7 @@ class PartialSolver(ParametersAddedLaterMixin, BaseEstimator):
                 v.feature_markers_, v.vertical_axis_,
             )
         progress(f"{self.n_mined_negatives_} hard negatives mined", tic)
-        if self.max_occluded > 0 and climb_orders and self.n_climb_passes > 0:
+        if self.max_occluded > 0 and self.n_climb_passes > 0:
             progress("climbing the search orders of sparse and dense frames", tic)
             # Last, so that the draws of everything above stay what they were without it.
             self._climb_completion_orders(given[0], given[2], rng)
