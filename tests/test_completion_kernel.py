@@ -18,6 +18,7 @@ from sklearn_mocap._kernels.forward import complete_batch_forward
 from sklearn_mocap._kernels.geometry import DISTANCE
 from sklearn_mocap._kernels.search import SEARCH_BUDGET_EXCEEDED
 from sklearn_mocap.features import build_feature_pool
+from sklearn_mocap.solver._stages import per_marker_margins
 
 
 def _random_features(rng, n_markers, n_features, template, tolerance):
@@ -259,7 +260,7 @@ def test_the_kernels_agree_on_larger_clouds(seed, n_extra, n_missing):
 def _tie_break(frames, result, kinds, tuples, lo, hi, margin):
     labels, best, n_best, solutions, nodes, status = result
     points, offsets, _ = _csr(frames)
-    margins = np.broadcast_to(np.asarray(margin, dtype=float), labels.shape[1:]).copy()  # one per marker
+    margins = per_marker_margins(margin, labels.shape[1])  # the kernel takes one per marker
     return tie_break_batch(points, offsets, labels, n_best, solutions, status == 0, kinds, tuples, lo, hi, 2, margins)
 
 
@@ -334,7 +335,7 @@ def _occlusion_tie_break(frames, fixed, result, kinds, tuples, mean, std, margin
     points, offsets, mask = _csr(frames, candidates)
     return occlusion_tie_break_batch(
         points, offsets, mask, np.asarray(fixed, dtype=np.int64), labels, n_best, solutions, status == 0, kinds,
-        tuples, mean, std, 2, np.broadcast_to(np.asarray(margin, dtype=float), labels.shape[1:]).copy(),
+        tuples, mean, std, 2, per_marker_margins(margin, labels.shape[1]),
     )
 
 
